@@ -1,0 +1,20 @@
+//! # ipm: inverted-pendulum balance models for humanoid push recovery
+//!
+//! The six models of Kasaei, Lau and Pereira's comparison study (IP, LIPM, TMIPM, MMIPM, LIPPFM,
+//! Enhanced LIPPFM), each derived from the multi-body ZMP equation with the paper's misprints
+//! corrected; a capture-point controller for the ankle, hip and height strategies; an exact
+//! fixed-step integrator; and the push-recovery study.
+//!
+//! Data flow: [`params::Params`] -> [`model::Model`] -> [`run::Simulator`] (RK4 +
+//! [`strategy::balance`] + recovery monitor) -> [`run::Observer`]s and [`study`] outputs.
+//! No FFI lives here; the FMI boundary is the `ipm-fmu` crate.
+
+pub mod capture;
+pub mod integrate;
+pub mod model;
+pub mod models;
+pub mod params;
+pub mod run;
+pub mod strategy;
+pub mod study;
+pub mod unit;

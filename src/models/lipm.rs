@@ -1,0 +1,71 @@
+//! Linear inverted pendulum (Kajita 1991): a point mass m at constant height Z_c.
+//!
+//! Moment balance about the CoP with `zdd = 0`: `xdd = omega^2 (x - p) + F/m`, `omega = sqrt(g/Z_c)`
+//! (Eqs. 4-5 of the paper, correct as printed). State `[x, xdot]`.
+
+use crate::model::{BalanceModel, Input, LipmEquivalent, Outputs, State, StateVar};
+use crate::params::Params;
+
+/// LIPM parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lipm {
+    /// COM height in m.
+    pub zc: f64,
+    /// Lumped mass in kg.
+    pub mass: f64,
+    /// Gravity in m/s^2.
+    pub g: f64,
+}
+
+const STATES: &[StateVar] = &[
+    StateVar { name: "com.x", unit: "m", description: "COM position, stance-ankle frame" },
+    StateVar { name: "com.xd", unit: "m/s", description: "COM velocity" },
+];
+
+impl Lipm {
+    /// From the parameter table: height `robot.zc`, the lumped mass.
+    pub fn new(p: &Params) -> Self {
+        Self { zc: p.zc, mass: p.lumped_mass(), g: p.g }
+    }
+
+    /// Natural frequency `sqrt(g/Z_c)` in 1/s.
+    pub fn omega(&self) -> f64 {
+        (self.g / self.zc).sqrt()
+    }
+}
+
+impl BalanceModel for Lipm {
+    fn states(&self) -> &'static [StateVar] {
+        STATES
+    }
+    fn initial_state(&self, x0: f64, xd0: f64) -> State {
+        let mut s = State::zeros();
+        s[0] = x0;
+        s[1] = xd0;
+        s
+    }
+    fn derivative(&self, s: &State, u: &Input) -> State {
+        let w2 = self.g / self.zc;
+        let mut d = State::zeros();
+        d[0] = s[1];
+        d[1] = w2 * (s[0] - u.cop) + u.push / self.mass;
+        d
+    }
+    fn outputs(&self, s: &State, u: &Input) -> Outputs {
+        let w = self.omega();
+        Outputs {
+            x: s[0],
+            xd: s[1],
+            z: self.zc,
+            zd: 0.0,
+            zmp: u.cop,
+            cp: s[0] + s[1] / w,
+            cmp: u.cop,
+            theta_w: 0.0,
+            theta_w_dot: 0.0,
+        }
+    }
+    fn lipm(&self) -> LipmEquivalent {
+        LipmEquivalent { omega: self.omega(), omega_locked: self.omega(), offset: 0.0, mass: self.mass }
+    }
+}

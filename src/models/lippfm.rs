@@ -1,0 +1,83 @@
+//! Linear inverted pendulum plus flywheel (Pratt 2006), with the paper's CoP input.
+//!
+//! Massless telescopic legs keep the lumped mass m at height L = Z_c; a flywheel of inertia I_w
+//! at the COM is driven by the hip torque tau_w, whose reaction acts on the body:
+//! `xdd = omega^2 (x - p) - tau_w/(m L) + F/m`, `theta_dd = tau_w / I_w`
+//! (Eq. 8 with row 3 of A corrected to `theta_dot = theta_dot`). Equivalently
+//! `xdd = omega^2 (x - CMP)` with `CMP = p + tau_w/(m g)`. State `[x, xdot, theta, theta_dot]`,
+//! theta measured from the vertical.
+
+use crate::model::{BalanceModel, Input, LipmEquivalent, Outputs, State, StateLayout, StateVar};
+use crate::params::Params;
+
+/// LIPPFM parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lippfm {
+    /// COM height L in m.
+    pub zc: f64,
+    /// Lumped mass m in kg.
+    pub mass: f64,
+    /// Flywheel inertia I_w in kg m^2.
+    pub inertia: f64,
+    /// Gravity in m/s^2.
+    pub g: f64,
+}
+
+const STATES: &[StateVar] = &[
+    StateVar { name: "com.x", unit: "m", description: "COM position, stance-ankle frame" },
+    StateVar { name: "com.xd", unit: "m/s", description: "COM velocity" },
+    StateVar { name: "flywheel.theta", unit: "rad", description: "flywheel angle from the vertical" },
+    StateVar { name: "flywheel.theta_d", unit: "rad/s", description: "flywheel rate" },
+];
+
+impl Lippfm {
+    /// From the parameter table: `robot.zc`, the lumped mass, `robot.flywheel_inertia`.
+    pub fn new(p: &Params) -> Self {
+        Self { zc: p.zc, mass: p.lumped_mass(), inertia: p.flywheel_inertia, g: p.g }
+    }
+
+    /// Natural frequency `sqrt(g/L)` in 1/s.
+    pub fn omega(&self) -> f64 {
+        (self.g / self.zc).sqrt()
+    }
+}
+
+impl BalanceModel for Lippfm {
+    fn states(&self) -> &'static [StateVar] {
+        STATES
+    }
+    fn layout(&self) -> StateLayout {
+        StateLayout { flywheel: Some(2), height: None }
+    }
+    fn initial_state(&self, x0: f64, xd0: f64) -> State {
+        let mut s = State::zeros();
+        s[0] = x0;
+        s[1] = xd0;
+        s
+    }
+    fn derivative(&self, s: &State, u: &Input) -> State {
+        let w2 = self.g / self.zc;
+        let mut d = State::zeros();
+        d[0] = s[1];
+        d[1] = w2 * (s[0] - u.cop) - u.tau_w / (self.mass * self.zc) + u.push / self.mass;
+        d[2] = s[3];
+        d[3] = u.tau_w / self.inertia;
+        d
+    }
+    fn outputs(&self, s: &State, u: &Input) -> Outputs {
+        Outputs {
+            x: s[0],
+            xd: s[1],
+            z: self.zc,
+            zd: 0.0,
+            zmp: u.cop,
+            cp: s[0] + s[1] / self.omega(),
+            cmp: u.cop + u.tau_w / (self.mass * self.g),
+            theta_w: s[2],
+            theta_w_dot: s[3],
+        }
+    }
+    fn lipm(&self) -> LipmEquivalent {
+        LipmEquivalent { omega: self.omega(), omega_locked: self.omega(), offset: 0.0, mass: self.mass }
+    }
+}

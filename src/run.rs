@@ -1,0 +1,442 @@
+//! The run loop: a model, its state, the controller and the recovery monitor, stepped in time.
+//!
+//! [`Simulator`] is plain `Copy` data (no heap, no handles), so an FMU can snapshot and restore it
+//! bit-exactly, and the study, the FMUs and the tests all step the very same code. The loop knows
+//! nothing about files or networks: [`run_case`] hands each [`Sample`] to an [`Observer`].
+//!
+//! # Recovered and fallen
+//! *Recovered* holds at an instant when the robot is in static balance: `|xdot| <= rest_tol`
+//! and `|x - CMP| <= rest_tol/omega` (so `|xdd| <= omega rest_tol`); the COM (plus a held leg's
+//! offset) is over the foot; the capture point is where the run can hold it indefinitely (the
+//! foot with the ankle strategy, otherwise the ankle point itself); with a flywheel `|theta_w_dot| <= rest_tol`;
+//! with height control `|zdot| <= rest_tol` and the height within its range; and no limit is
+//! exceeded. A study run ends at the first such instant, or as not recovered at the horizon.
+//! *Fallen* is latched at the first instant when: the state is not finite; the capture point is
+//! beyond reach, i.e. beyond the foot edge by more than the largest CMP shift the run's
+//! actuators could still add (`tau_max/(m g)` with the hip; 0.01 m with height control; 0.05 m
+//! for the nonlinear IP, whose linear capture point is approximate), since from there it diverges
+//! whatever the controller does (the capture point of a locked-hip Enhanced LIPPFM uses its
+//! rigid-body omega); the COM is more than 0.25 m beyond the foot; or the flywheel
+//! angle or the height leaves its range.
+
+use serde::Serialize;
+
+use crate::integrate::{rk4, split_interval};
+use crate::model::{BalanceModel, Input, Model, ModelKind, Outputs, State};
+use crate::params::{ParamError, Params};
+use crate::strategy::{balance, StrategySet, StrategyError};
+
+/// Who drives the model's inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Control {
+    /// The built-in capture-point controller with the given strategies.
+    Strategy(StrategySet),
+    /// The external inputs (CoP, torque, vertical acceleration), saturated to the limits.
+    External,
+}
+
+/// Why a run was declared fallen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum FallReason {
+    /// The capture point left the region any remaining actuation can bring back.
+    CapturePointBeyondReach,
+    /// The COM is far outside the support.
+    ComFarOutsideFoot,
+    /// The flywheel angle exceeded its limit.
+    FlywheelAngleLimit,
+    /// The height left its range.
+    HeightRange,
+    /// The state became NaN or infinite.
+    NotFinite,
+}
+
+impl FallReason {
+    /// Short text for files and logs.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FallReason::CapturePointBeyondReach => "capture point beyond reach",
+            FallReason::ComFarOutsideFoot => "COM far outside the foot",
+            FallReason::FlywheelAngleLimit => "flywheel angle limit exceeded",
+            FallReason::HeightRange => "height out of range",
+            FallReason::NotFinite => "state not finite",
+        }
+    }
+}
+
+/// Where a run stands.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum Outcome {
+    /// Neither recovered nor fallen yet.
+    Running,
+    /// Met the recovery criterion at `time` s (and has not fallen since).
+    Recovered {
+        /// First time the criterion held, s.
+        time: f64,
+    },
+    /// Fell at `time` s.
+    Fallen {
+        /// Detection time, s.
+        time: f64,
+        /// Why.
+        reason: FallReason,
+    },
+}
+
+/// Recovery bookkeeping: outcome and the peaks of every actuator.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Monitor {
+    /// Current outcome.
+    pub outcome: Outcome,
+    /// Whether the recovery criterion holds right now.
+    pub at_rest: bool,
+    /// Largest `|CoP|` applied, m.
+    pub peak_cop: f64,
+    /// Largest `|tau_w|` applied, N m.
+    pub peak_torque: f64,
+    /// Largest `|theta_w|` reached, rad.
+    pub peak_theta: f64,
+    /// Largest `|zdd|` applied, m/s^2.
+    pub peak_zdd: f64,
+    /// External input values that were saturated to a limit.
+    pub clamped_inputs: u64,
+}
+
+impl Monitor {
+    fn new() -> Self {
+        Self {
+            outcome: Outcome::Running,
+            at_rest: false,
+            peak_cop: 0.0,
+            peak_torque: 0.0,
+            peak_theta: 0.0,
+            peak_zdd: 0.0,
+            clamped_inputs: 0,
+        }
+    }
+
+    /// Whether the run has fallen.
+    pub fn fallen(&self) -> bool {
+        matches!(self.outcome, Outcome::Fallen { .. })
+    }
+}
+
+/// An input that is not a finite number.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("input `{name}` = {value} is not a finite number")]
+pub struct InputError {
+    /// Input name.
+    pub name: &'static str,
+    /// Value given.
+    pub value: f64,
+}
+
+/// A model with its state, controller, clock and monitor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Simulator {
+    /// The model.
+    pub model: Model,
+    /// Parameters the model was built from (and limits, gains, step).
+    pub params: Params,
+    /// Who drives the inputs.
+    pub control: Control,
+    /// Current state.
+    pub state: State,
+    /// Time origin of the step counter, s.
+    pub t0: f64,
+    /// Internal steps since `t0`.
+    pub steps: u64,
+    /// External inputs last set.
+    pub external: Input,
+    /// Input applied during the last step.
+    pub applied: Input,
+    /// Controller memory.
+    pub memory: balance::Memory,
+    /// Recovery bookkeeping.
+    pub monitor: Monitor,
+}
+
+impl Simulator {
+    /// A simulator at time `t0` from COM position `x0` (m) and velocity `xd0` (m/s).
+    pub fn new(kind: ModelKind, params: Params, control: Control, x0: f64, xd0: f64, t0: f64) -> Result<Self, SetupError> {
+        let model = Model::new(kind, &params)?;
+        if let Control::Strategy(set) = control {
+            set.check(kind)?;
+        }
+        for (name, value) in [("x0", x0), ("xdot0", xd0), ("start time", t0)] {
+            if !value.is_finite() {
+                return Err(SetupError::Input(InputError { name, value }));
+            }
+        }
+        let mut sim = Self {
+            model,
+            params,
+            control,
+            state: model.initial_state(x0, xd0),
+            t0,
+            steps: 0,
+            external: Input::default(),
+            applied: Input::default(),
+            memory: balance::Memory::default(),
+            monitor: Monitor::new(),
+        };
+        sim.applied = sim.input_now();
+        sim.assess();
+        Ok(sim)
+    }
+
+    /// Current time: start plus a whole number of internal steps (after a partial step, the
+    /// exact end of that interval).
+    pub fn time(&self) -> f64 {
+        self.t0 + self.steps as f64 * self.params.dt
+    }
+
+    /// Sets the external inputs (push always applies; the rest only under [`Control::External`]).
+    pub fn set_external(&mut self, u: Input) -> Result<(), InputError> {
+        for (name, value) in [("cop", u.cop), ("tau_w", u.tau_w), ("zdd", u.zdd), ("push", u.push)] {
+            if !value.is_finite() {
+                return Err(InputError { name, value });
+            }
+        }
+        self.external = u;
+        Ok(())
+    }
+
+    /// The external inputs last set.
+    pub fn external(&self) -> Input {
+        self.external
+    }
+
+    /// The input that applies at the current state (controller output or saturated external).
+    pub fn input_now(&self) -> Input {
+        self.input_and_memory().0
+    }
+
+    fn input_and_memory(&self) -> (Input, balance::Memory) {
+        let p = &self.params;
+        let mut memory = self.memory;
+        let caps = self.model.kind().capabilities();
+        let mut u = match self.control {
+            Control::Strategy(set) => {
+                let (u, m) = balance::control(&self.model, p, set, &self.state, self.memory);
+                memory = m;
+                u
+            }
+            Control::External => Input {
+                cop: self.external.cop.clamp(p.cop_min(), p.cop_max()),
+                tau_w: if caps.flywheel { self.external.tau_w.clamp(-p.tau_max, p.tau_max) } else { 0.0 },
+                zdd: if caps.height { self.external.zdd.clamp(-p.zdd_max, p.zdd_max) } else { 0.0 },
+                push: 0.0,
+            },
+        };
+        u.push = self.external.push;
+        (u, memory)
+    }
+
+    /// The input applied during the last step.
+    pub fn applied(&self) -> Input {
+        self.applied
+    }
+
+    /// Outputs at the current state under the input that applies now.
+    pub fn outputs(&self) -> Outputs {
+        self.model.outputs(&self.state, &self.input_now())
+    }
+
+    /// Advances by `h` s: whole internal steps plus at most one partial step, ending exactly at
+    /// the interval's end. The controller is sampled at the start of every internal step.
+    pub fn advance(&mut self, h: f64) {
+        let end = self.time() + h;
+        let (whole, rest) = split_interval(h, self.params.dt);
+        for _ in 0..whole {
+            self.step(self.params.dt);
+            self.steps += 1;
+            self.assess();
+        }
+        if rest > 0.0 {
+            self.step(rest);
+            self.t0 = end;
+            self.steps = 0;
+            self.assess();
+        }
+    }
+
+    fn step(&mut self, h: f64) {
+        let (u, memory) = self.input_and_memory();
+        self.memory = memory;
+        if matches!(self.control, Control::External) {
+            let e = self.external;
+            let clamped = (u.cop != e.cop) as u64
+                + (u.tau_w != e.tau_w && e.tau_w != 0.0) as u64
+                + (u.zdd != e.zdd && e.zdd != 0.0) as u64;
+            self.monitor.clamped_inputs += clamped;
+        }
+        let m = &mut self.monitor;
+        m.peak_cop = m.peak_cop.max(u.cop.abs());
+        m.peak_torque = m.peak_torque.max(u.tau_w.abs());
+        m.peak_zdd = m.peak_zdd.max(u.zdd.abs());
+        self.applied = u;
+        self.state = rk4(&self.model, &self.state, &u, h);
+    }
+
+    /// Updates the monitor for the current state.
+    fn assess(&mut self) {
+        let p = self.params;
+        let t = self.time();
+        let o = self.model.outputs(&self.state, &self.applied);
+        let lipm = self.model.lipm();
+        let layout = self.model.layout();
+        self.monitor.peak_theta = self.monitor.peak_theta.max(o.theta_w.abs());
+        let (set, hip_free) = match self.control {
+            Control::Strategy(set) => (set, set.hip),
+            Control::External => (StrategySet { ankle: true, hip: true, height: true }, true),
+        };
+        let xi = balance::capture_point(&self.model, &self.state, hip_free);
+        let (lo, hi) = balance::holdable(&p, set);
+        let height_range = (p.z_min - p.zc, p.z_max - p.zc);
+        let dz = layout.height.map_or(0.0, |i| self.state[i]);
+
+        let fall = if !self.state.iter().all(|v| v.is_finite()) {
+            Some(FallReason::NotFinite)
+        } else if layout.flywheel.is_some() && o.theta_w.abs() > p.theta_max + 1e-9 {
+            Some(FallReason::FlywheelAngleLimit)
+        } else if dz < height_range.0 - 1e-9 || dz > height_range.1 + 1e-9 {
+            Some(FallReason::HeightRange)
+        } else if {
+            let reach = self.reach_margin(lipm.mass);
+            xi > hi + reach || xi < lo - reach
+        } {
+            Some(FallReason::CapturePointBeyondReach)
+        } else if (o.x + lipm.offset - p.foot_centre()).abs() > 0.25 + 0.5 * p.foot_length {
+            Some(FallReason::ComFarOutsideFoot)
+        } else {
+            None
+        };
+        if let Some(reason) = fall {
+            self.monitor.at_rest = false;
+            if !self.monitor.fallen() {
+                self.monitor.outcome = Outcome::Fallen { time: t, reason };
+            }
+            return;
+        }
+        let x_sys = o.x + lipm.offset;
+        let tol = p.rest_tol;
+        let (foot_lo, foot_hi) = (p.cop_min(), p.cop_max());
+        let at_rest = o.xd.abs() <= tol
+            && (x_sys - o.cmp).abs() <= tol / lipm.omega
+            && (lo - 1e-12..=hi + 1e-12).contains(&xi)
+            && (foot_lo..=foot_hi).contains(&x_sys)
+            && (layout.flywheel.is_none() || o.theta_w_dot.abs() <= tol)
+            && (layout.height.is_none() || o.zd.abs() <= tol);
+        self.monitor.at_rest = at_rest && !self.monitor.fallen();
+        if self.monitor.at_rest && matches!(self.monitor.outcome, Outcome::Running) {
+            self.monitor.outcome = Outcome::Recovered { time: t };
+        }
+    }
+
+    /// How far beyond the foot the capture point may be before no actuator can bring it back.
+    fn reach_margin(&self, mass: f64) -> f64 {
+        let p = &self.params;
+        let (hip, height) = match self.control {
+            Control::Strategy(s) => (s.hip, s.height),
+            Control::External => (true, true),
+        };
+        let caps = self.model.kind().capabilities();
+        let mut margin = 1e-9;
+        if hip && caps.flywheel {
+            margin += p.tau_max / (mass * p.g);
+        }
+        if height && caps.height {
+            margin += 0.01;
+        }
+        if self.model.kind() == ModelKind::Ip {
+            margin += 0.05;
+        }
+        margin
+    }
+}
+
+/// Why a simulator could not be set up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SetupError {
+    /// Bad parameters.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// A strategy the model cannot use.
+    #[error(transparent)]
+    Strategy(#[from] StrategyError),
+    /// A non-finite initial condition.
+    #[error(transparent)]
+    Input(#[from] InputError),
+}
+
+/// One sample of a run, as handed to observers.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sample {
+    /// Simulation time, s.
+    pub time: f64,
+    /// Outputs at that time.
+    pub outputs: Outputs,
+    /// Input applied from that time on.
+    pub input: Input,
+    /// Whether the recovery criterion holds.
+    pub at_rest: bool,
+    /// Whether the run has fallen.
+    pub fallen: bool,
+}
+
+/// Receives every sample of a run (CSV writers, telemetry publishers, test probes).
+pub trait Observer {
+    /// Called once per internal step, starting at the initial state.
+    fn on_sample(&mut self, sample: &Sample);
+}
+
+/// An observer that discards everything.
+pub struct NoObserver;
+
+impl Observer for NoObserver {
+    fn on_sample(&mut self, _: &Sample) {}
+}
+
+/// The result of one study run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RunResult {
+    /// Final outcome (`Running` means the horizon was reached).
+    pub outcome: Outcome,
+    /// Monitor at the end (peaks).
+    pub monitor: Monitor,
+}
+
+impl RunResult {
+    /// Whether the run recovered (and did not fall).
+    pub fn recovered(&self) -> bool {
+        matches!(self.outcome, Outcome::Recovered { .. })
+    }
+}
+
+/// Runs from `(x0, xd0)` under `set` until recovered, fallen or `params.horizon`.
+pub fn run_case(
+    kind: ModelKind,
+    params: &Params,
+    set: StrategySet,
+    x0: f64,
+    xd0: f64,
+    observer: &mut dyn Observer,
+) -> Result<RunResult, SetupError> {
+    let mut sim = Simulator::new(kind, *params, Control::Strategy(set), x0, xd0, 0.0)?;
+    let max_steps = (params.horizon / params.dt).ceil() as u64;
+    for _ in 0..=max_steps {
+        let input = sim.input_now();
+        observer.on_sample(&Sample {
+            time: sim.time(),
+            outputs: sim.model.outputs(&sim.state, &input),
+            input,
+            at_rest: sim.monitor.at_rest,
+            fallen: sim.monitor.fallen(),
+        });
+        if !matches!(sim.monitor.outcome, Outcome::Running) {
+            break;
+        }
+        sim.advance(params.dt);
+    }
+    Ok(RunResult { outcome: sim.monitor.outcome, monitor: sim.monitor })
+}
