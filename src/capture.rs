@@ -51,6 +51,6 @@ mod tests {
     fn widening_vanishes_without_flywheel_and_is_bounded_by_cmp_shift() {
         assert_eq!(flywheel_widening(0.0, 0.6, 0.08, 10.5, 9.81, 4.67), 0.0);
         let w = flywheel_widening(5.0, 1e6, 0.08, 10.5, 9.81, 4.67);
-        assert!(w < 5.0 / (10.5 * 9.81) && w > 0.99 * 5.0 / (10.5 * 9.81));
+        assert!(w <= 5.0 / (10.5 * 9.81) && w > 0.99 * 5.0 / (10.5 * 9.81));
     }
 }

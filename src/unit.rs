@@ -1,1 +1,658 @@
-//! Variable tables.
+//! Variable tables: each simulation unit (one per balance model) declared once as data.
+//!
+//! A [`Variable`] carries name, value reference, causality, variability, initial, start, unit,
+//! description and range. The FMU's modelDescription.xml, its value-reference dispatch, telemetry
+//! signal names and the docs all derive from [`model_variables`]; [`ModelUnit`] reads and writes
+//! a running [`Simulator`] through the same table. The vocabulary (causality, variability,
+//! initial) is FMI 2.0's, but nothing here calls or knows the FMI C API.
+
+use crate::model::{BalanceModel, Input, ModelKind};
+use crate::params::{ParamError, Params, PARAMS};
+use crate::run::{Control, InputError, Outcome, SetupError, Simulator};
+use crate::strategy::StrategySet;
+
+/// Who sets or reads a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    /// Set before the run (or, if tunable, between steps).
+    Parameter,
+    /// Set by the environment every step.
+    Input,
+    /// Computed by the unit.
+    Output,
+}
+
+/// When a variable may change.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    /// Fixed after initialisation.
+    Fixed,
+    /// May change between steps.
+    Tunable,
+    /// Piecewise constant.
+    Discrete,
+    /// Changes continuously.
+    Continuous,
+}
+
+/// How a variable's start value is defined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Initial {
+    /// The start value is used as given.
+    Exact,
+    /// Computed from other variables at initialisation.
+    Calculated,
+    /// No `initial` attribute (inputs).
+    Unset,
+}
+
+/// A variable's type and start value.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Start {
+    /// Real with a start value (or none).
+    Real(Option<f64>),
+    /// Boolean with a start value (or none).
+    Boolean(Option<bool>),
+    /// String with a start value.
+    String(&'static str),
+}
+
+/// What a variable is bound to in the unit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Binding {
+    /// A row of [`PARAMS`].
+    Param(usize),
+    /// Initial COM position.
+    X0,
+    /// Initial COM velocity.
+    Xd0,
+    /// The strategy string (`none`, `ankle`, `ankle+hip`, ..., or `external`).
+    Strategy,
+    /// Whether a fall ends the run.
+    StopOnFall,
+    /// An input field.
+    In(InputField),
+    /// An output signal.
+    Out(OutputField),
+    /// A model state (index into the state vector).
+    State(usize),
+}
+
+/// The model inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputField {
+    /// CoP in m.
+    Cop,
+    /// Flywheel torque in N m.
+    TauW,
+    /// Vertical COM acceleration in m/s^2.
+    Zdd,
+    /// Horizontal push force in N.
+    Push,
+}
+
+/// The model outputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputField {
+    /// COM x.
+    X,
+    /// COM xdot.
+    Xd,
+    /// COM z.
+    Z,
+    /// COM zdot.
+    Zd,
+    /// ZMP.
+    Zmp,
+    /// Capture point.
+    Cp,
+    /// CMP.
+    Cmp,
+    /// Flywheel angle.
+    ThetaW,
+    /// Flywheel rate.
+    ThetaWDot,
+    /// Applied CoP.
+    AppliedCop,
+    /// Applied flywheel torque.
+    AppliedTau,
+    /// Applied vertical acceleration.
+    AppliedZdd,
+    /// At rest (recovery criterion holds now).
+    Recovered,
+    /// Fallen (latched).
+    Fallen,
+}
+
+/// One row of a unit's variable table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variable {
+    /// Structured name (`robot.zc`, `com.x`, `state.theta`).
+    pub name: String,
+    /// Value reference, unique per type within the unit.
+    pub vr: u32,
+    /// Causality.
+    pub causality: Causality,
+    /// Variability.
+    pub variability: Variability,
+    /// Initial.
+    pub initial: Initial,
+    /// Type and start value.
+    pub start: Start,
+    /// Unit symbol (empty if none).
+    pub unit: &'static str,
+    /// Description.
+    pub description: String,
+    /// Lower bound, where meaningful.
+    pub min: Option<f64>,
+    /// Upper bound, where meaningful.
+    pub max: Option<f64>,
+    /// What it is bound to.
+    pub binding: Binding,
+    /// Inputs an output depends on directly (value references of Real inputs).
+    pub depends_on: Vec<u32>,
+}
+
+/// The default strategy of a model's unit: every actuator it has.
+pub fn default_strategy(kind: ModelKind) -> StrategySet {
+    let caps = kind.capabilities();
+    StrategySet { ankle: true, hip: caps.flywheel, height: caps.height }
+}
+
+/// First value reference of the inputs (parameters take 0..PARAMS.len()+2).
+const VR_INPUTS: u32 = 100;
+/// First value reference of the outputs.
+const VR_OUTPUTS: u32 = 200;
+/// First value reference of the state outputs.
+const VR_STATES: u32 = 300;
+
+/// The variable table of a balance-model unit. Value references: parameters 0.., initial
+/// conditions after them, inputs 100.., outputs 200.., states 300..; Boolean and String
+/// variables have their own (type-scoped) references starting at 0.
+pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
+    let caps = kind.capabilities();
+    let defaults = Params::default();
+    let mut v = Vec::new();
+    for (i, spec) in PARAMS.iter().enumerate() {
+        v.push(Variable {
+            name: spec.name.to_string(),
+            vr: i as u32,
+            causality: Causality::Parameter,
+            variability: Variability::Fixed,
+            initial: Initial::Exact,
+            start: Start::Real(Some(spec.get(&defaults))),
+            unit: spec.unit,
+            description: spec.description.to_string(),
+            min: Some(spec.min),
+            max: Some(spec.max),
+            binding: Binding::Param(i),
+            depends_on: Vec::new(),
+        });
+    }
+    let n = PARAMS.len() as u32;
+    let init = |name: &str, vr, start, unit, description: &str, binding| Variable {
+        name: name.to_string(),
+        vr,
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        initial: Initial::Exact,
+        start: Start::Real(Some(start)),
+        unit,
+        description: description.to_string(),
+        min: Some(-0.5),
+        max: Some(0.5),
+        binding,
+        depends_on: Vec::new(),
+    };
+    v.push(init("init.x0", n, 0.0, "m", "initial COM position, stance-ankle frame", Binding::X0));
+    v.push(init("init.xd0", n + 1, 0.3, "m/s", "initial COM velocity (a push already applied)", Binding::Xd0));
+    v.push(Variable {
+        name: "strategy".into(),
+        vr: 0,
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        initial: Initial::Exact,
+        start: Start::String(match default_strategy(kind) {
+            s if s.hip && s.height => "ankle+hip+height",
+            s if s.hip => "ankle+hip",
+            _ => "ankle",
+        }),
+        unit: "",
+        description: "built-in recovery controller: none, ankle, hip, height or a + combination the model supports; external: the inputs drive the model".into(),
+        min: None,
+        max: None,
+        binding: Binding::Strategy,
+        depends_on: Vec::new(),
+    });
+    v.push(Variable {
+        name: "stop_on_fall".into(),
+        vr: 0,
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        initial: Initial::Exact,
+        start: Start::Boolean(Some(false)),
+        unit: "",
+        description: "true: a fall ends the simulation (doStep returns fmi2Discard, terminated)".into(),
+        min: None,
+        max: None,
+        binding: Binding::StopOnFall,
+        depends_on: Vec::new(),
+    });
+    let inputs: [(&str, InputField, &str, &str, bool); 4] = [
+        ("input.cop", InputField::Cop, "m", "CoP in the stance-ankle frame (strategy external), saturated to the foot", true),
+        ("input.tau_w", InputField::TauW, "N.m", "flywheel/hip torque (strategy external), saturated to +-tau_max", caps.flywheel),
+        ("input.zdd", InputField::Zdd, "m/s2", "vertical COM acceleration (strategy external), saturated to +-zdd_max", caps.height),
+        ("input.push", InputField::Push, "N", "external horizontal push on the COM, forward positive (every strategy)", true),
+    ];
+    let mut input_vrs = Vec::new();
+    for (i, (name, field, unit, description, used)) in inputs.into_iter().enumerate() {
+        if !used {
+            continue;
+        }
+        let vr = VR_INPUTS + i as u32;
+        input_vrs.push((field, vr));
+        v.push(Variable {
+            name: name.into(),
+            vr,
+            causality: Causality::Input,
+            variability: Variability::Continuous,
+            initial: Initial::Unset,
+            start: Start::Real(Some(0.0)),
+            unit,
+            description: description.into(),
+            min: None,
+            max: None,
+            binding: Binding::In(field),
+            depends_on: Vec::new(),
+        });
+    }
+    let vr_of = |f: InputField| input_vrs.iter().find(|(g, _)| *g == f).map(|(_, vr)| *vr);
+    // Direct feedthrough only in external mode; declared so masters can order their calls.
+    let through = |fields: &[InputField]| fields.iter().filter_map(|f| vr_of(*f)).collect::<Vec<u32>>();
+    let cop_tau = through(&[InputField::Cop, InputField::TauW, InputField::Zdd]);
+    let outputs: Vec<(&str, OutputField, &str, &str, Vec<u32>, bool)> = vec![
+        ("com.x", OutputField::X, "m", "COM horizontal position (main mass for TMIPM/MMIPM)", vec![], true),
+        ("com.xd", OutputField::Xd, "m/s", "COM horizontal velocity", vec![], true),
+        ("com.z", OutputField::Z, "m", "COM height", vec![], true),
+        ("com.zd", OutputField::Zd, "m/s", "COM vertical velocity", vec![], true),
+        ("zmp", OutputField::Zmp, "m", "ZMP (equal to the CoP applied)", through(&[InputField::Cop]), true),
+        ("cp", OutputField::Cp, "m", "capture point (DCM) x + xdot/omega", vec![], true),
+        ("cmp", OutputField::Cmp, "m", "centroidal moment pivot p + tau_w/(m g)", cop_tau.clone(), true),
+        ("flywheel.theta", OutputField::ThetaW, "rad", "flywheel angle", vec![], caps.flywheel),
+        ("flywheel.theta_d", OutputField::ThetaWDot, "rad/s", "flywheel rate", vec![], caps.flywheel),
+        ("applied.cop", OutputField::AppliedCop, "m", "CoP applied (controller or saturated input)", through(&[InputField::Cop]), true),
+        ("applied.tau_w", OutputField::AppliedTau, "N.m", "flywheel torque applied", through(&[InputField::TauW]), caps.flywheel),
+        ("applied.zdd", OutputField::AppliedZdd, "m/s2", "vertical acceleration applied", through(&[InputField::Zdd]), caps.height),
+    ];
+    for (i, (name, field, unit, description, deps, used)) in outputs.into_iter().enumerate() {
+        if !used {
+            continue;
+        }
+        v.push(Variable {
+            name: name.into(),
+            vr: VR_OUTPUTS + i as u32,
+            causality: Causality::Output,
+            variability: Variability::Continuous,
+            initial: Initial::Calculated,
+            start: Start::Real(None),
+            unit,
+            description: description.into(),
+            min: None,
+            max: None,
+            binding: Binding::Out(field),
+            depends_on: deps,
+        });
+    }
+    for (i, (name, field, description)) in [
+        ("recovered", OutputField::Recovered, "the robot is in static balance now (see the recovery criterion)"),
+        ("fallen", OutputField::Fallen, "the robot has fallen (latched)"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        v.push(Variable {
+            name: name.into(),
+            vr: 1 + i as u32,
+            causality: Causality::Output,
+            variability: Variability::Discrete,
+            initial: Initial::Calculated,
+            start: Start::Boolean(None),
+            unit: "",
+            description: description.into(),
+            min: None,
+            max: None,
+            binding: Binding::Out(field),
+            depends_on: Vec::new(),
+        });
+    }
+    let model = crate::model::Model::new(kind, &defaults).expect("default parameters are valid");
+    for (i, s) in model.states().iter().enumerate() {
+        v.push(Variable {
+            name: format!("state.{}", s.name),
+            vr: VR_STATES + i as u32,
+            causality: Causality::Output,
+            variability: Variability::Continuous,
+            initial: Initial::Calculated,
+            start: Start::Real(None),
+            unit: s.unit,
+            description: s.description.to_string(),
+            min: None,
+            max: None,
+            binding: Binding::State(i),
+            depends_on: Vec::new(),
+        });
+    }
+    v
+}
+
+/// Why a unit rejected a read or write.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum UnitError {
+    /// No variable of that type has this value reference.
+    #[error("unknown {kind} value reference {vr}")]
+    UnknownVr {
+        /// Type name.
+        kind: &'static str,
+        /// The reference.
+        vr: u32,
+    },
+    /// Writing a variable that is not writable now.
+    #[error("variable `{name}` cannot be set {when}")]
+    NotSettable {
+        /// Variable name.
+        name: String,
+        /// In which phase.
+        when: &'static str,
+    },
+    /// A bad parameter value.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// A bad input value.
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// A bad strategy name.
+    #[error("{0}")]
+    Strategy(String),
+    /// A setup problem at initialisation.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// A bad initial condition.
+    #[error("initial condition `{name}` = {value} is not a finite number")]
+    Initial {
+        /// Name.
+        name: &'static str,
+        /// Value.
+        value: f64,
+    },
+}
+
+/// A balance-model unit: configuration plus, after initialisation, the running simulator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelUnit {
+    /// Which model.
+    pub kind: ModelKind,
+    /// Parameters (applied at initialisation).
+    pub params: Params,
+    /// Initial COM position, m.
+    pub x0: f64,
+    /// Initial COM velocity, m/s.
+    pub xd0: f64,
+    /// The strategy text as set.
+    pub strategy: String,
+    /// Whether a fall ends the run.
+    pub stop_on_fall: bool,
+    /// Inputs as set.
+    pub input: Input,
+    /// The simulator, once initialised.
+    pub sim: Option<Simulator>,
+    variables: Vec<Variable>,
+}
+
+/// Parses a strategy text into a control mode for `kind`.
+pub fn parse_control(kind: ModelKind, text: &str) -> Result<Control, UnitError> {
+    if text.trim().eq_ignore_ascii_case("external") {
+        return Ok(Control::External);
+    }
+    let set: StrategySet = text.parse().map_err(|e: crate::strategy::StrategyError| UnitError::Strategy(e.to_string()))?;
+    set.check(kind).map_err(|e| UnitError::Strategy(e.to_string()))?;
+    Ok(Control::Strategy(set))
+}
+
+impl ModelUnit {
+    /// A unit with every start value of its table.
+    pub fn new(kind: ModelKind) -> Self {
+        let variables = model_variables(kind);
+        let strategy = variables
+            .iter()
+            .find_map(|v| match (&v.binding, &v.start) {
+                (Binding::Strategy, Start::String(s)) => Some(s.to_string()),
+                _ => None,
+            })
+            .unwrap_or_else(|| "ankle".into());
+        Self {
+            kind,
+            params: Params::default(),
+            x0: 0.0,
+            xd0: 0.3,
+            strategy,
+            stop_on_fall: false,
+            input: Input::default(),
+            sim: None,
+            variables,
+        }
+    }
+
+    /// The unit's variable table.
+    pub fn variables(&self) -> &[Variable] {
+        &self.variables
+    }
+
+    fn find(&self, vr: u32, real: bool, boolean: bool) -> Option<&Variable> {
+        self.variables.iter().find(|v| {
+            v.vr == vr
+                && match v.start {
+                    Start::Real(_) => real,
+                    Start::Boolean(_) => boolean,
+                    Start::String(_) => !real && !boolean,
+                }
+        })
+    }
+
+    /// Builds the simulator from the configuration (at the end of initialisation).
+    pub fn initialize(&mut self, t0: f64) -> Result<(), UnitError> {
+        let control = parse_control(self.kind, &self.strategy)?;
+        let mut sim = Simulator::new(self.kind, self.params, control, self.x0, self.xd0, t0)?;
+        sim.set_external(self.input)?;
+        self.sim = Some(sim);
+        Ok(())
+    }
+
+    /// Reads a Real variable.
+    pub fn get_real(&self, vr: u32) -> Result<f64, UnitError> {
+        let var = self.find(vr, true, false).ok_or(UnitError::UnknownVr { kind: "Real", vr })?;
+        let sim = self.sim.as_ref();
+        let applied = sim.map(|s| s.input_now()).unwrap_or_default();
+        let out = sim.map(|s| s.outputs()).unwrap_or_default();
+        Ok(match var.binding {
+            Binding::Param(i) => PARAMS[i].get(&self.params),
+            Binding::X0 => self.x0,
+            Binding::Xd0 => self.xd0,
+            Binding::In(f) => match f {
+                InputField::Cop => self.input.cop,
+                InputField::TauW => self.input.tau_w,
+                InputField::Zdd => self.input.zdd,
+                InputField::Push => self.input.push,
+            },
+            Binding::Out(f) => match f {
+                OutputField::X => out.x,
+                OutputField::Xd => out.xd,
+                OutputField::Z => out.z,
+                OutputField::Zd => out.zd,
+                OutputField::Zmp => out.zmp,
+                OutputField::Cp => out.cp,
+                OutputField::Cmp => out.cmp,
+                OutputField::ThetaW => out.theta_w,
+                OutputField::ThetaWDot => out.theta_w_dot,
+                OutputField::AppliedCop => applied.cop,
+                OutputField::AppliedTau => applied.tau_w,
+                OutputField::AppliedZdd => applied.zdd,
+                OutputField::Recovered | OutputField::Fallen => 0.0,
+            },
+            Binding::State(i) => sim.map_or(0.0, |s| s.state[i]),
+            Binding::Strategy | Binding::StopOnFall => 0.0,
+        })
+    }
+
+    /// Reads a Boolean variable.
+    pub fn get_boolean(&self, vr: u32) -> Result<bool, UnitError> {
+        let var = self.find(vr, false, true).ok_or(UnitError::UnknownVr { kind: "Boolean", vr })?;
+        let m = self.sim.as_ref().map(|s| s.monitor);
+        Ok(match var.binding {
+            Binding::StopOnFall => self.stop_on_fall,
+            Binding::Out(OutputField::Recovered) => m.is_some_and(|m| m.at_rest),
+            Binding::Out(OutputField::Fallen) => m.is_some_and(|m| m.fallen()),
+            _ => false,
+        })
+    }
+
+    /// Reads a String variable.
+    pub fn get_string(&self, vr: u32) -> Result<&str, UnitError> {
+        let var = self.find(vr, false, false).ok_or(UnitError::UnknownVr { kind: "String", vr })?;
+        match var.binding {
+            Binding::Strategy => Ok(&self.strategy),
+            _ => Err(UnitError::UnknownVr { kind: "String", vr }),
+        }
+    }
+
+    fn check_settable(&self, var: &Variable, initialized: bool) -> Result<(), UnitError> {
+        let ok = match var.causality {
+            Causality::Input => true,
+            Causality::Parameter => !initialized || var.variability == Variability::Tunable,
+            Causality::Output => false,
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(UnitError::NotSettable {
+                name: var.name.clone(),
+                when: if var.causality == Causality::Output { "(it is an output)" } else { "after initialisation (it is fixed)" },
+            })
+        }
+    }
+
+    /// Writes a Real variable; `initialized` says whether initialisation has ended.
+    pub fn set_real(&mut self, vr: u32, value: f64, initialized: bool) -> Result<(), UnitError> {
+        let var = self.find(vr, true, false).ok_or(UnitError::UnknownVr { kind: "Real", vr })?.clone();
+        self.check_settable(&var, initialized)?;
+        match var.binding {
+            Binding::Param(i) => {
+                PARAMS[i].check(value)?;
+                self.params.set(PARAMS[i].name, value)?;
+            }
+            Binding::X0 | Binding::Xd0 => {
+                let name = if var.binding == Binding::X0 { "init.x0" } else { "init.xd0" };
+                if !value.is_finite() {
+                    return Err(UnitError::Initial { name, value });
+                }
+                if var.binding == Binding::X0 {
+                    self.x0 = value;
+                } else {
+                    self.xd0 = value;
+                }
+            }
+            Binding::In(f) => {
+                let mut u = self.input;
+                match f {
+                    InputField::Cop => u.cop = value,
+                    InputField::TauW => u.tau_w = value,
+                    InputField::Zdd => u.zdd = value,
+                    InputField::Push => u.push = value,
+                }
+                if !value.is_finite() {
+                    return Err(InputError { name: var_static_name(f), value }.into());
+                }
+                self.input = u;
+                if let Some(sim) = self.sim.as_mut() {
+                    sim.set_external(u)?;
+                }
+            }
+            _ => return Err(UnitError::UnknownVr { kind: "Real", vr }),
+        }
+        Ok(())
+    }
+
+    /// Writes a Boolean variable.
+    pub fn set_boolean(&mut self, vr: u32, value: bool, initialized: bool) -> Result<(), UnitError> {
+        let var = self.find(vr, false, true).ok_or(UnitError::UnknownVr { kind: "Boolean", vr })?.clone();
+        self.check_settable(&var, initialized)?;
+        match var.binding {
+            Binding::StopOnFall => self.stop_on_fall = value,
+            _ => return Err(UnitError::UnknownVr { kind: "Boolean", vr }),
+        }
+        Ok(())
+    }
+
+    /// Writes a String variable (the strategy is checked against the model here).
+    pub fn set_string(&mut self, vr: u32, value: &str, initialized: bool) -> Result<(), UnitError> {
+        let var = self.find(vr, false, false).ok_or(UnitError::UnknownVr { kind: "String", vr })?.clone();
+        self.check_settable(&var, initialized)?;
+        match var.binding {
+            Binding::Strategy => {
+                parse_control(self.kind, value)?;
+                self.strategy = value.to_string();
+            }
+            _ => return Err(UnitError::UnknownVr { kind: "String", vr }),
+        }
+        Ok(())
+    }
+
+    /// Whether the run has fallen.
+    pub fn fallen(&self) -> bool {
+        self.sim.as_ref().is_some_and(|s| matches!(s.monitor.outcome, Outcome::Fallen { .. }))
+    }
+}
+
+fn var_static_name(f: InputField) -> &'static str {
+    match f {
+        InputField::Cop => "input.cop",
+        InputField::TauW => "input.tau_w",
+        InputField::Zdd => "input.zdd",
+        InputField::Push => "input.push",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tables_have_unique_names_and_typed_vrs() {
+        for kind in ModelKind::ALL {
+            let vars = model_variables(kind);
+            let mut names: Vec<&str> = vars.iter().map(|v| v.name.as_str()).collect();
+            names.sort();
+            names.dedup();
+            assert_eq!(names.len(), vars.len(), "{kind}");
+            let mut vrs: Vec<(u8, u32)> = vars
+                .iter()
+                .map(|v| (match v.start { Start::Real(_) => 0, Start::Boolean(_) => 1, Start::String(_) => 2 }, v.vr))
+                .collect();
+            vrs.sort();
+            vrs.dedup();
+            assert_eq!(vrs.len(), vars.len(), "{kind}");
+        }
+    }
+
+    #[test]
+    fn unit_rejects_bad_writes_by_name() {
+        let mut u = ModelUnit::new(ModelKind::Lipm);
+        assert!(u.set_real(0, -1.0, false).unwrap_err().to_string().contains("robot.m_c"));
+        assert!(matches!(u.set_real(9999, 1.0, false), Err(UnitError::UnknownVr { .. })));
+        assert!(u.set_string(0, "ankle+hip", false).is_err());
+        u.initialize(0.0).unwrap();
+        assert!(matches!(u.set_real(0, 8.0, true), Err(UnitError::NotSettable { .. })));
+        assert!(u.set_real(103, f64::NAN, true).is_err());
+        u.set_real(103, 5.0, true).unwrap();
+        assert!(u.get_real(200).unwrap().is_finite());
+    }
+}
