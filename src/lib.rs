@@ -10,6 +10,7 @@
 //! No FFI lives here; the FMI boundary is the `ipm-fmu` crate.
 
 pub mod capture;
+pub mod fmu_package;
 pub mod integrate;
 pub mod model;
 pub mod models;
