@@ -28,9 +28,9 @@ pub fn flywheel_widening(tau_max: f64, theta_max: f64, inertia: f64, mass: f64, 
 }
 
 /// Largest recoverable initial velocity at `x0` for a capture band `[p_min - w, p_max + w]` in the
-/// capture point `x0 + offset + xdot0/omega`: `omega (p_max + w - x0 - offset)`.
-pub fn max_recoverable_velocity(p_max: f64, widening: f64, x0: f64, offset: f64, omega: f64) -> f64 {
-    omega * (p_max + widening - x0 - offset)
+/// capture point `x0 + xdot0/omega`: `omega (p_max + w - x0)`.
+pub fn max_recoverable_velocity(p_max: f64, widening: f64, x0: f64, omega: f64) -> f64 {
+    omega * (p_max + widening - x0)
 }
 
 #[cfg(test)]

@@ -129,7 +129,7 @@ pub struct Input {
 /// What every model reports about a state under an input.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct Outputs {
-    /// Horizontal position of the model's COM coordinate in m (main mass for TMIPM/MMIPM).
+    /// Horizontal position of the whole robot's COM in m.
     pub x: f64,
     /// Horizontal COM velocity in m/s.
     pub xd: f64,
@@ -157,9 +157,6 @@ pub struct LipmEquivalent {
     /// Natural frequency in 1/s with the hip locked (flywheel rigid with the body); differs from
     /// `omega` only for the Enhanced LIPPFM, whose flywheel then adds its inertia to the pendulum.
     pub omega_locked: f64,
-    /// Offset in m added to the state's COM coordinate to get the point that must sit over the
-    /// CoP at rest (nonzero for a swing leg held ahead of or behind the hip).
-    pub offset: f64,
     /// Mass in kg whose weight turns flywheel torque into a CMP shift.
     pub mass: f64,
 }

@@ -7,7 +7,7 @@
 //! # Recovered and fallen
 //! *Recovered* holds at an instant when the robot is in static balance: `|xdot| <= rest_tol`
 //! and `|x - CMP| <= rest_tol/omega` (so `|xdd| <= omega rest_tol`); the COM (plus a held leg's
-//! offset) is over the foot; the capture point is where the run can hold it indefinitely (the
+//! nothing) is over the foot; the capture point is where the run can hold it indefinitely (the
 //! foot with the ankle strategy, otherwise the ankle point itself); with a flywheel `|theta_w_dot| <= rest_tol`;
 //! with height control `|zdot| <= rest_tol` and the height within its range; and no limit is
 //! exceeded. A study run ends at the first such instant, or as not recovered at the horizon.
@@ -297,7 +297,7 @@ impl Simulator {
 
         let fall = if !self.state.iter().all(|v| v.is_finite()) {
             Some(FallReason::NotFinite)
-        } else if layout.flywheel.is_some() && o.theta_w.abs() > p.theta_max + 1e-9 {
+        } else if layout.flywheel.is_some() && o.theta_w.abs() > p.theta_max + 1e-7 {
             Some(FallReason::FlywheelAngleLimit)
         } else if dz < height_range.0 - 1e-9 || dz > height_range.1 + 1e-9 {
             Some(FallReason::HeightRange)
@@ -306,7 +306,7 @@ impl Simulator {
             xi > hi + reach || xi < lo - reach
         } {
             Some(FallReason::CapturePointBeyondReach)
-        } else if (o.x + lipm.offset - p.foot_centre()).abs() > 0.25 + 0.5 * p.foot_length {
+        } else if (o.x - p.foot_centre()).abs() > 0.25 + 0.5 * p.foot_length {
             Some(FallReason::ComFarOutsideFoot)
         } else {
             None
@@ -318,7 +318,7 @@ impl Simulator {
             }
             return;
         }
-        let x_sys = o.x + lipm.offset;
+        let x_sys = o.x;
         let tol = p.rest_tol;
         let (foot_lo, foot_hi) = (p.cop_min(), p.cop_max());
         let at_rest = o.xd.abs() <= tol

@@ -1,18 +1,207 @@
+//! The `ipm` command: one small function per subcommand over library calls.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Args, Parser, Subcommand};
+use tracing::info;
+
 use ipm::model::ModelKind;
-use ipm::params::Params;
-use ipm::run::{run_case, NoObserver};
+use ipm::params::{Params, PARAMS};
 use ipm::strategy::StrategySet;
-fn main() {
-    let p = Params::default();
-    for kind in ModelKind::ALL {
-        for set in StrategySet::for_model(kind) {
-            let mut n = 0;
-            let t = std::time::Instant::now();
-            for i in 0..21 { for j in 0..11 {
-                let x0 = -0.2 + 0.02 * i as f64; let v = -0.5 + 0.1 * j as f64;
-                if run_case(kind, &p, set, x0, v, &mut NoObserver).unwrap().recovered() { n += 1; }
-            }}
-            println!("{kind} {set}: {n} in {:?}", t.elapsed());
+use ipm::study::{self, Axis, Grid, StudyConfig};
+
+#[derive(Parser)]
+#[command(name = "ipm", version, about = "Inverted-pendulum balance models, push-recovery study and FMUs")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Everything: package every FMU into OUT/fmu and run the study into OUT/study.
+    All {
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        #[command(flatten)]
+        study: StudyArgs,
+    },
+    /// Run the push-recovery study (every model and strategy set over the paper's grid).
+    Study {
+        /// Output folder.
+        #[arg(long, default_value = "out/study")]
+        out: PathBuf,
+        #[command(flatten)]
+        study: StudyArgs,
+    },
+    /// Build the FMU library and package one .fmu per balance model.
+    Fmu {
+        /// Output folder.
+        #[arg(long, default_value = "out/fmu")]
+        out: PathBuf,
+    },
+    /// List every parameter with its default, range and meaning.
+    Params,
+}
+
+#[derive(Args, Clone)]
+struct StudyArgs {
+    /// Models to run (comma separated): ip, lipm, tmipm, mmipm, lippfm, elippfm.
+    #[arg(long, value_delimiter = ',', default_value = "ip,lipm,tmipm,mmipm,lippfm,elippfm")]
+    models: Vec<String>,
+    /// Strategy sets (comma separated, e.g. ankle,ankle+hip); default: every set each model has.
+    #[arg(long, value_delimiter = ',')]
+    strategies: Vec<String>,
+    /// Smallest initial COM position, m.
+    #[arg(long, default_value_t = -0.2, allow_hyphen_values = true)]
+    x0_min: f64,
+    /// Largest initial COM position, m.
+    #[arg(long, default_value_t = 0.2, allow_hyphen_values = true)]
+    x0_max: f64,
+    /// Step of the initial COM position, m.
+    #[arg(long, default_value_t = 0.02)]
+    x0_step: f64,
+    /// Smallest initial COM velocity, m/s.
+    #[arg(long, default_value_t = -0.5, allow_hyphen_values = true)]
+    xdot0_min: f64,
+    /// Largest initial COM velocity, m/s.
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    xdot0_max: f64,
+    /// Step of the initial COM velocity, m/s.
+    #[arg(long, default_value_t = 0.1)]
+    xdot0_step: f64,
+    /// Parameter override NAME=VALUE (repeatable; names as in `ipm params`, group prefix optional).
+    #[arg(long = "param", short = 'p', value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    params: Vec<String>,
+    /// Shortcut for --param robot.zc=VALUE (COM height, m).
+    #[arg(long)]
+    zc: Option<f64>,
+    /// Shortcut for --param robot.foot_length=VALUE (m).
+    #[arg(long)]
+    foot_length: Option<f64>,
+    /// Shortcut for --param limits.tau_max=VALUE (N m).
+    #[arg(long)]
+    tau_max: Option<f64>,
+    /// Bisection bracket for the largest recoverable velocity, m/s.
+    #[arg(long, default_value_t = 1e-4)]
+    tolerance: f64,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+type CliResult = Result<(), Box<dyn std::error::Error>>;
+
+impl StudyArgs {
+    fn config(&self) -> Result<StudyConfig, Box<dyn std::error::Error>> {
+        let models = self
+            .models
+            .iter()
+            .map(|m| m.parse::<ModelKind>())
+            .collect::<Result<Vec<_>, _>>()?;
+        let sets = if self.strategies.is_empty() {
+            None
+        } else {
+            Some(self.strategies.iter().map(|s| s.parse::<StrategySet>()).collect::<Result<Vec<_>, _>>()?)
+        };
+        let mut params = Params::default();
+        for o in &self.params {
+            params.apply_override(o)?;
+        }
+        for (name, v) in [("robot.zc", self.zc), ("robot.foot_length", self.foot_length), ("limits.tau_max", self.tau_max)] {
+            if let Some(v) = v {
+                params.set(name, v)?;
+            }
+        }
+        params.validate()?;
+        let grid = Grid {
+            x0: Axis::new("x0", self.x0_min, self.x0_max, self.x0_step)?,
+            xd0: Axis::new("xdot0", self.xdot0_min, self.xdot0_max, self.xdot0_step)?,
+        };
+        let cfg = StudyConfig { models, sets, grid, params, bisection_tol: self.tolerance, progress: !self.quiet };
+        cfg.combos()?;
+        Ok(cfg)
+    }
+}
+
+fn run_study(out: &Path, args: &StudyArgs) -> CliResult {
+    let cfg = args.config()?;
+    study::output::check_writable(out)?;
+    let start = Instant::now();
+    let res = study::run_study(&cfg)?;
+    info!(runs = res.cases.len(), seconds = start.elapsed().as_secs_f64(), "study ran");
+    let files = study::output::write_study(out, &res)?;
+    for c in &res.combos {
+        info!(
+            "{:8} {:18} recovered {:3}/{} v_max(x0=0) {:>8} theory {:.4}",
+            c.model.to_string(),
+            c.set.to_string(),
+            c.recovered,
+            c.total,
+            c.bisection.estimate().map_or("-".into(), |v| format!("{v:.4}")),
+            c.bisection.theory
+        );
+    }
+    println!("study: {} runs, {} files in {}", res.cases.len(), files.len(), out.display());
+    Ok(())
+}
+
+fn run_fmu(out: &Path) -> CliResult {
+    study::output::check_writable(out)?;
+    let files = ipm::fmu_package::build_and_package(out)?;
+    for f in &files {
+        println!("fmu: {}", f.display());
+    }
+    Ok(())
+}
+
+fn list_params() -> CliResult {
+    println!("{:28} {:>10} {:8} {:>22}  meaning", "name", "default", "unit", "range");
+    for s in PARAMS {
+        let low = match s.lower {
+            ipm::params::Lower::Inclusive => "[",
+            ipm::params::Lower::Exclusive => "(",
+        };
+        println!(
+            "{:28} {:>10} {:8} {:>22}  {}",
+            s.name,
+            s.default,
+            s.unit,
+            format!("{low}{}, {}]", s.min, s.max),
+            s.description
+        );
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .init();
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::All { out, study } => {
+            // Validate the study arguments before the (long) FMU build.
+            match study.config() {
+                Err(e) => Err(e),
+                Ok(_) => run_fmu(&out.join("fmu")).and_then(|_| run_study(&out.join("study"), study)),
+            }
+        }
+        Command::Study { out, study } => run_study(out, study),
+        Command::Fmu { out } => run_fmu(out),
+        Command::Params => list_params(),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
         }
     }
 }

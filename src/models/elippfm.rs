@@ -133,6 +133,6 @@ impl BalanceModel for Elippfm {
     }
     fn lipm(&self) -> LipmEquivalent {
         let omega_locked = (self.mu() * self.g / (self.gamma() + self.i_w)).sqrt();
-        LipmEquivalent { omega: self.omega(), omega_locked, offset: 0.0, mass: self.mass() }
+        LipmEquivalent { omega: self.omega(), omega_locked, mass: self.mass() }
     }
 }

@@ -76,6 +76,6 @@ impl BalanceModel for Ip {
         }
     }
     fn lipm(&self) -> LipmEquivalent {
-        LipmEquivalent { omega: self.omega(), omega_locked: self.omega(), offset: 0.0, mass: self.mass }
+        LipmEquivalent { omega: self.omega(), omega_locked: self.omega(), mass: self.mass }
     }
 }

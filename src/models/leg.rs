@@ -5,8 +5,9 @@
 //! swing ankle at `(swing_foot_x, swing_lift)`, knee bent forward (planar two-link IK with
 //! L_1, L_2). Every mass i then moves with the main mass: `x_i = x_c + dx_i`, `xdd_i = xdd_c`,
 //! `zdd_i = 0`. The ZMP equation `sum m_i [z_i xdd_i - (x_i - p) g] = z_c F` gives
-//! `xdd_c = [g sum m_i (x_c + dx_i - p) + z_c F] / sum m_i z_i`: a LIPM of the whole robot at the
-//! effective height `sum m_i z_i / M` with its rest point shifted by `-sum m_i dx_i / M`.
+//! `xdd_c = [g sum m_i (x_c + dx_i - p) + z_c F] / sum m_i z_i`: a LIPM of the whole robot's COM
+//! `x = x_c + sum m_i dx_i / M` at the effective height `sum m_i z_i / M`. The state is the main
+//! mass; outputs and initial conditions use the whole robot's COM, as for every other model.
 //! Note (paper-notes item 4): the swing-leg term depends on p and x_c, it is not exogenous.
 
 use crate::model::{Input, LipmEquivalent, Outputs, State, StateVar};
@@ -49,8 +50,8 @@ pub struct HeldLegPendulum {
 
 /// States of the held-leg models: the main mass.
 pub const STATES: &[StateVar] = &[
-    StateVar { name: "com.x", unit: "m", description: "main-mass position, stance-ankle frame" },
-    StateVar { name: "com.xd", unit: "m/s", description: "main-mass velocity" },
+    StateVar { name: "main.x", unit: "m", description: "main-mass position, stance-ankle frame" },
+    StateVar { name: "main.xd", unit: "m/s", description: "main-mass velocity" },
 ];
 
 impl HeldLegPendulum {
@@ -102,27 +103,41 @@ impl HeldLegPendulum {
         d
     }
 
-    /// Outputs; `cp` includes the held-leg offset.
+    /// Horizontal offset of the whole robot's COM from the main mass, m.
+    pub fn com_offset(&self) -> f64 {
+        self.mdx() / self.mass()
+    }
+
+    /// Main-mass state for a whole-robot COM at `x0` moving at `xd0`.
+    pub fn initial_state(&self, x0: f64, xd0: f64) -> State {
+        let mut s = State::zeros();
+        s[0] = x0 - self.com_offset();
+        s[1] = xd0;
+        s
+    }
+
+    /// Outputs of the whole robot's COM.
     pub fn outputs(&self, s: &State, u: &Input) -> Outputs {
         let l = self.lipm();
+        let x = s[0] + self.com_offset();
         Outputs {
-            x: s[0],
+            x,
             xd: s[1],
-            z: self.zc,
+            z: self.effective_height(),
             zd: 0.0,
             zmp: u.cop,
-            cp: s[0] + l.offset + s[1] / l.omega,
+            cp: x + s[1] / l.omega,
             cmp: u.cop,
             theta_w: 0.0,
             theta_w_dot: 0.0,
         }
     }
 
-    /// `omega = sqrt(g M / sum m_i z_i)`, offset `sum m_i dx_i / M`.
+    /// `omega = sqrt(g M / sum m_i z_i)`.
     pub fn lipm(&self) -> LipmEquivalent {
         let m = self.mass();
         let omega = (self.g * m / self.mz()).sqrt();
-        LipmEquivalent { omega, omega_locked: omega, offset: self.mdx() / m, mass: m }
+        LipmEquivalent { omega, omega_locked: omega, mass: m }
     }
 }
 

@@ -34,10 +34,7 @@ impl BalanceModel for Mmipm {
         STATES
     }
     fn initial_state(&self, x0: f64, xd0: f64) -> State {
-        let mut s = State::zeros();
-        s[0] = x0;
-        s[1] = xd0;
-        s
+        self.body.initial_state(x0, xd0)
     }
     fn derivative(&self, s: &State, u: &Input) -> State {
         self.body.derivative(s, u)

@@ -21,14 +21,14 @@ use crate::model::{BalanceModel, Input, Model, State};
 use crate::params::Params;
 
 /// Capture point in m: with the hip free (flywheel torque an input) the model's own, with the hip
-/// locked the rigid-body one, `x + offset + xdot/omega_locked`.
+/// locked the rigid-body one, `x + xdot/omega_locked`.
 pub fn capture_point(model: &Model, s: &State, hip_free: bool) -> f64 {
     let o = model.outputs(s, &Input::default());
     if hip_free {
         return o.cp;
     }
     let l = model.lipm();
-    o.x + l.offset + o.xd / l.omega_locked
+    o.x + o.xd / l.omega_locked
 }
 
 /// The capture-point interval a set can hold indefinitely: the foot with the ankle, otherwise
@@ -74,7 +74,7 @@ pub fn control(model: &Model, p: &Params, set: StrategySet, s: &State, memory: M
     u.cop = if set.hip { (c_star - u.tau_w / mg).clamp(p_min, p_max) } else { cop_guess };
     if let (true, Some(hi)) = (set.height, layout.height) {
         let cmp = u.cop + u.tau_w / mg;
-        let toward = (o.x + lipm.offset - cmp) * o.xd < 0.0;
+        let toward = (o.x - cmp) * o.xd < 0.0;
         u.zdd = vertical_acceleration(p, s[hi], s[hi + 1], emergency, toward);
     }
     (u, memory)
@@ -172,7 +172,8 @@ fn limit_braking(angle: f64, rate: f64, a0: f64, b: f64, desired: f64, u_max: f6
     let dir = rate1.signum();
     let brake = -dir * u_max;
     let decel = -(a0 + b * brake) * dir;
-    let room = limit - dir * angle1;
+    // Aim slightly inside the limit: the one-step prediction holds a0 constant over the step.
+    let room = limit * (1.0 - 1e-4) - dir * angle1;
     let must_brake = decel <= 0.0 || room <= 0.0 || rate1 * rate1 / (2.0 * decel) >= room;
     if !must_brake {
         return Limited::Free(desired);
