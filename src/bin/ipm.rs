@@ -62,7 +62,7 @@ struct StudyArgs {
     #[arg(long, default_value_t = 0.2, allow_hyphen_values = true)]
     x0_max: f64,
     /// Step of the initial COM position, m.
-    #[arg(long, default_value_t = 0.02)]
+    #[arg(long, default_value_t = 0.02, allow_hyphen_values = true)]
     x0_step: f64,
     /// Smallest initial COM velocity, m/s.
     #[arg(long, default_value_t = -0.5, allow_hyphen_values = true)]
@@ -71,22 +71,22 @@ struct StudyArgs {
     #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     xdot0_max: f64,
     /// Step of the initial COM velocity, m/s.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
     xdot0_step: f64,
     /// Parameter override NAME=VALUE (repeatable; names as in `ipm params`, group prefix optional).
     #[arg(long = "param", short = 'p', value_name = "NAME=VALUE", allow_hyphen_values = true)]
     params: Vec<String>,
     /// Shortcut for --param robot.zc=VALUE (COM height, m).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     zc: Option<f64>,
     /// Shortcut for --param robot.foot_length=VALUE (m).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     foot_length: Option<f64>,
     /// Shortcut for --param limits.tau_max=VALUE (N m).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     tau_max: Option<f64>,
     /// Bisection bracket for the largest recoverable velocity, m/s.
-    #[arg(long, default_value_t = 1e-4)]
+    #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
     tolerance: f64,
     /// No progress bar.
     #[arg(long)]

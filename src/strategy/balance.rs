@@ -8,7 +8,10 @@
 //!   state of the capture band.
 //! - Hip: when `xi` is beyond what the ankle can hold ("emergency") full torque towards `xi`, then
 //!   braking as late as the angle limit allows (one-step look-ahead), ending at rest: Pratt's
-//!   bang-bang profile, which is optimal; once started it runs to its end. Otherwise a critically
+//!   bang-bang profile, which is optimal; once started it runs to its end, and meanwhile the CoP
+//!   is the constant that lands the capture point on the foot centre when the profile ends
+//!   (clamped to the foot: at the edge of the recoverable region it sits on the foot edge, as in
+//!   Pratt's analysis). Otherwise a critically
 //!   damped hip servo returns the flywheel to zero, its CMP shift limited to half of the capture
 //!   point's margin in the foot. Without the hip strategy a stiff servo locks the hip.
 //! - Height: in an emergency `zdd = +zdd_max` while the COM decelerates towards the CMP (more
@@ -71,13 +74,66 @@ pub fn control(model: &Model, p: &Params, set: StrategySet, s: &State, memory: M
             hip_lock_torque(model, s, &u, fi, p.dt)
         };
     }
-    u.cop = if set.hip { (c_star - u.tau_w / mg).clamp(p_min, p_max) } else { cop_guess };
+    let bang_cop = match (memory.bang, layout.flywheel) {
+        (0, _) | (_, None) => None,
+        (dir, Some(fi)) => {
+            let (_, b) = flywheel_accel(model, s, &u, fi);
+            let profile = BangProfile::remaining(f64::from(dir), s[fi], s[fi + 1], b * p.tau_max, p.theta_max);
+            profile.cop_landing_at(centre, xi, lipm.omega, f64::from(dir) * p.tau_max / mg, p.dt)
+        }
+    };
+    u.cop = match bang_cop {
+        Some(cop) => cop.clamp(p_min, p_max),
+        None if set.hip => (c_star - u.tau_w / mg).clamp(p_min, p_max),
+        None => cop_guess,
+    };
     if let (true, Some(hi)) = (set.height, layout.height) {
         let cmp = u.cop + u.tau_w / mg;
         let toward = (o.x - cmp) * o.xd < 0.0;
         u.zdd = vertical_acceleration(p, s[hi], s[hi + 1], emergency, toward);
     }
     (u, memory)
+}
+
+/// The rest of a bang-bang flywheel profile: accelerate for `t1`, brake for `t2`, ending at rest
+/// at the angle limit (the flywheel's own drift `a0` neglected; exact for the LIPPFM).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct BangProfile {
+    t1: f64,
+    t2: f64,
+}
+
+impl BangProfile {
+    /// From the flywheel angle and rate, the bang direction `dir`, the acceleration `alpha` that
+    /// full torque gives, and the angle limit.
+    fn remaining(dir: f64, theta: f64, rate: f64, alpha: f64, limit: f64) -> Self {
+        let (a, r) = (dir * theta, dir * rate);
+        if alpha <= 0.0 {
+            return Self { t1: 0.0, t2: 0.0 };
+        }
+        // Peak rate r1 where braking must start: a + (r1^2 - r^2)/(2 alpha) + r1^2/(2 alpha) = limit.
+        let r1 = (alpha * (limit - a) + 0.5 * r * r).max(0.0).sqrt();
+        if r1 >= r {
+            Self { t1: (r1 - r) / alpha, t2: r1 / alpha }
+        } else {
+            Self { t1: 0.0, t2: r.max(0.0) / alpha }
+        }
+    }
+
+    /// The constant CoP that, held over the rest of the profile, brings the capture point `xi` to
+    /// `target`: from `xi_dot = omega (xi - p - tau/(m g))`, with `shift = +-tau_max/(m g)`.
+    /// `None` when the profile is (nearly) over.
+    fn cop_landing_at(&self, target: f64, xi: f64, omega: f64, shift: f64, dt: f64) -> Option<f64> {
+        let total = self.t1 + self.t2;
+        if total < dt {
+            return None;
+        }
+        let (e1, e) = ((-omega * self.t1).exp(), (-omega * total).exp());
+        // I = integral of omega e^{-omega s} (tau(s)/(m g)) ds over the profile.
+        let i = shift * ((1.0 - e1) - (e1 - e));
+        let grow = 1.0 / e;
+        Some((grow * (xi - i) - target) / (grow - 1.0))
+    }
 }
 
 /// Torque of a stiff hip servo that keeps the flywheel at zero relative to the body when the hip

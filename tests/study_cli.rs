@@ -1,0 +1,137 @@
+//! The `ipm study` command: outputs, determinism and bad input.
+
+use std::fs;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn ipm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ipm")).args(args).output().expect("ipm runs")
+}
+
+fn small_study(out: &Path, extra: &[&str]) -> Output {
+    let out = out.to_str().expect("utf-8 temp path");
+    let mut args = vec!["study", "--quiet", "--out", out, "--models", "lipm,lippfm", "--strategies", "ankle,ankle+hip"];
+    args.extend_from_slice(extra);
+    ipm(&args)
+}
+
+fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<(String, Vec<u8>)> = fs::read_dir(dir)
+        .expect("out dir")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.is_file())
+        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), fs::read(&p).unwrap()))
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn study_writes_maps_tables_and_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = small_study(dir.path(), &[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in [
+        "runs.csv",
+        "runs.json",
+        "summary.md",
+        "summary.png",
+        "summary.svg",
+        "map_lipm_ankle.png",
+        "map_lipm_ankle.svg",
+        "map_lippfm_ankle-hip.png",
+        "decision_lippfm.png",
+    ] {
+        assert!(dir.path().join(f).is_file(), "missing {f}");
+    }
+    let csv = fs::read_to_string(dir.path().join("runs.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(header.starts_with("model,strategies,x0_m,xdot0_mps,recovered,outcome,reason,time_s"));
+    assert!(header.contains("robot.zc") && header.contains("limits.tau_max"));
+    // lipm/ankle, lippfm/ankle, lippfm/ankle+hip: 3 x 231 rows.
+    assert_eq!(csv.lines().count(), 1 + 3 * 231);
+    let json: serde_json::Value = serde_json::from_str(&fs::read_to_string(dir.path().join("runs.json")).unwrap()).unwrap();
+    assert_eq!(json["runs"].as_array().unwrap().len(), 3 * 231);
+    assert_eq!(json["parameters"]["robot.zc"], 0.45);
+    let md = fs::read_to_string(dir.path().join("summary.md")).unwrap();
+    assert!(md.contains("| LIPM | ankle |") && md.contains("| LIPPFM | ankle+hip |"));
+    let png = fs::read(dir.path().join("summary.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+}
+
+#[test]
+fn same_arguments_give_the_same_bytes() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    assert!(small_study(a.path(), &["--param", "robot.zc=0.47"]).status.success());
+    assert!(small_study(b.path(), &["--zc", "0.47"]).status.success());
+    let (sa, sb) = (snapshot(a.path()), snapshot(b.path()));
+    assert_eq!(sa.len(), sb.len());
+    for ((na, ba), (nb, bb)) in sa.iter().zip(&sb) {
+        assert_eq!(na, nb);
+        assert!(ba == bb, "{na} differs between identical runs");
+    }
+}
+
+#[test]
+fn finer_grids_and_parameter_overrides_apply() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = small_study(
+        dir.path(),
+        &["--x0-min", "-0.05", "--x0-max", "0.05", "--x0-step", "0.01", "--xdot0-step", "0.05", "--foot-length", "0.12", "--tau-max", "4"],
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value = serde_json::from_str(&fs::read_to_string(dir.path().join("runs.json")).unwrap()).unwrap();
+    assert_eq!(json["runs"].as_array().unwrap().len(), 3 * 11 * 21);
+    assert_eq!(json["parameters"]["robot.foot_length"], 0.12);
+    assert_eq!(json["parameters"]["limits.tau_max"], 4.0);
+}
+
+#[test]
+fn bad_input_names_the_problem_and_keeps_earlier_results() {
+    let dir = tempfile::tempdir().unwrap();
+    assert!(small_study(dir.path(), &[]).status.success());
+    let before = snapshot(dir.path());
+    let cases: &[(&[&str], &str)] = &[
+        (&["--param", "robot.m_c=-1"], "robot.m_c"),
+        (&["--param", "m_thigh=NaN"], "robot.m_thigh"),
+        (&["--zc", "0"], "robot.zc"),
+        (&["--foot-length", "0"], "robot.foot_length"),
+        (&["--foot-length", "-0.1"], "robot.foot_length"),
+        (&["--x0-step", "0"], "grid step for x0"),
+        (&["--xdot0-step", "-1"], "grid step for xdot0"),
+        (&["--models", "lipm,walker"], "unknown model `walker`"),
+        (&["--strategies", "ankle+jump"], "unknown strategy `ankle+jump`"),
+        (&["--param", "robot.nope=1"], "unknown parameter `robot.nope`"),
+        (&["--param", "zc"], "cannot parse parameter override `zc`"),
+        (&["--tolerance", "0"], "bisection tolerance"),
+    ];
+    for (extra, needle) in cases {
+        let out = small_study(dir.path(), extra);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{extra:?} should fail");
+        assert!(err.contains(needle), "{extra:?}: message `{err}` should name `{needle}`");
+        assert_eq!(snapshot(dir.path()), before, "{extra:?} touched earlier results");
+    }
+}
+
+#[test]
+fn unwritable_out_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    fs::write(&file, b"x").unwrap();
+    let out = small_study(&file.join("study"), &[]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("cannot write study output") && err.contains("a-file"), "{err}");
+    assert_eq!(fs::read(&file).unwrap(), b"x");
+}
+
+#[test]
+fn params_lists_every_parameter() {
+    let out = ipm(&["params"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for spec in ipm::params::PARAMS {
+        assert!(text.contains(spec.name), "{}", spec.name);
+    }
+}
