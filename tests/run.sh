@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# The one test command: installs what is missing, then runs the checks, every cargo test and the
+# Python benches. Usage: tests/run.sh            (from anywhere in the repo)
+# Env: IPM_SKIP_CHECKS=1 skips fmt/clippy; IPM_PYTEST_ARGS adds pytest arguments.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+start=$(date +%s)
+step() { printf '\n== %s (%ss)\n' "$*" "$(( $(date +%s) - start ))"; }
+
+step "system packages"
+need=()
+for pkg in libclang-dev pkg-config libfontconfig1-dev libfreetype-dev python3-venv; do
+  dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
+done
+if [ ${#need[@]} -gt 0 ]; then
+  echo "installing: ${need[*]}"
+  sudo_cmd=""; [ "$(id -u)" -eq 0 ] || sudo_cmd="sudo"
+  $sudo_cmd apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq "${need[@]}" >/dev/null
+fi
+
+step "python venv (tests/requirements.txt)"
+venv="$root/tests/python/.venv"
+stamp="$venv/.requirements.sha256"
+want=$(sha256sum tests/requirements.txt | cut -d' ' -f1)
+if [ ! -x "$venv/bin/python" ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  rm -rf "$venv"
+  python3 -m venv "$venv"
+  "$venv/bin/pip" install -q --disable-pip-version-check -r tests/requirements.txt
+  echo "$want" > "$stamp"
+fi
+
+if [ "${IPM_SKIP_CHECKS:-0}" != "1" ]; then
+  step "cargo fmt --check"
+  cargo fmt --all -- --check
+  step "cargo clippy -D warnings"
+  cargo clippy --workspace --all-targets --release -- -D warnings
+fi
+
+step "cargo test (release profile: shares the build the Python benches load)"
+cargo test --workspace --release
+
+step "python benches"
+export IPM_REPO="$root"
+set +e
+"$venv/bin/python" -m pytest -q tests/python ${IPM_PYTEST_ARGS:-}
+rc=$?
+set -e
+if [ $rc -eq 5 ]; then
+  echo "pytest collected no tests: treating as failure"
+  exit 1
+fi
+step "done"
+exit $rc
