@@ -70,6 +70,43 @@ pub fn decision_map(res: &StudyResults, model: ModelKind) -> Option<Vec<(f64, f6
     )
 }
 
+/// Ranks the models by what their best strategy set achieves and checks the paper's conclusion
+/// ("the Enhanced LIPPFM is the ablest") against it.
+fn paper_comparison(s: &mut String, res: &StudyResults, models: &[ModelKind]) {
+    let best = |m: ModelKind| {
+        let combos = res.combos.iter().filter(move |c| c.model == m);
+        let count = combos.clone().map(|c| c.recovered).max().unwrap_or(0);
+        let v = combos.filter_map(|c| c.bisection.estimate()).fold(0.0, f64::max);
+        (count, v)
+    };
+    if models.len() < 2 {
+        return;
+    }
+    let mut by_v: Vec<(ModelKind, usize, f64)> = models.iter().map(|&m| (m, best(m).0, best(m).1)).collect();
+    by_v.sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.cmp(&b.0)));
+    let _ = writeln!(s, "\n## Against the paper's conclusion\n");
+    let _ = writeln!(s, "Models ranked by the largest recoverable velocity at x0 = 0 with every strategy they have:\n");
+    for (i, (m, count, v)) in by_v.iter().enumerate() {
+        let _ = writeln!(s, "{}. {m}: {v:.4} m/s, {count} recovered grid points", i + 1);
+    }
+    let top_count = by_v.iter().map(|b| b.1).max().unwrap_or(0);
+    let elippfm = by_v.iter().position(|b| b.0 == ModelKind::Elippfm);
+    let verdict = match elippfm {
+        None => "The Enhanced LIPPFM was not run.".to_string(),
+        Some(0) if by_v[0].1 == top_count => "The Enhanced LIPPFM ranks first by both measures, as the paper concludes.".to_string(),
+        Some(i) => format!(
+            "The paper's conclusion that the Enhanced LIPPFM is the ablest model does not hold with these parameters: \
+             it ranks {} of {} by velocity{}. With the same CoP range every ankle band holds the same grid points; \
+             velocities differ through omega (a lower effective COM height gives a larger omega and a larger \
+             velocity at x0 = 0), and the flywheel adds only `(tau_max/(m g)) (1 - exp(-omega T1))^2` to the band.",
+            i + 1,
+            by_v.len(),
+            if by_v[i].1 == top_count { ", though it ties for the most recovered grid points" } else { "" }
+        ),
+    };
+    let _ = writeln!(s, "\n{verdict}");
+}
+
 fn opt(v: Option<f64>) -> String {
     v.map_or_else(|| "-".into(), |v| format!("{v:.4}"))
 }
@@ -91,7 +128,7 @@ pub fn summary_md(res: &StudyResults, figures: &[String]) -> String {
     let _ = writeln!(s, "## Results\n");
     let _ = writeln!(
         s,
-        "| model | strategies | omega (1/s) | recovered | v_max sim (m/s) | v_max theory (m/s) | sim - theory (m/s) | theory | grid points off theory |"
+        "| model | strategies | omega = -band slope (1/s) | recovered | v_max sim (m/s) | v_max theory (m/s) | sim - theory (m/s) | theory | grid points off theory |"
     );
     let _ = writeln!(s, "|---|---|---:|---:|---:|---:|---:|---|---:|");
     for c in &res.combos {
@@ -131,6 +168,7 @@ pub fn summary_md(res: &StudyResults, figures: &[String]) -> String {
             );
         }
     }
+    paper_comparison(&mut s, res, &models);
     let _ = writeln!(s, "\n## Model constants\n");
     let _ = writeln!(s, "| model | omega free (1/s) | omega hip locked (1/s) | mass (kg) |");
     let _ = writeln!(s, "|---|---:|---:|---:|");
