@@ -15,7 +15,18 @@ impl Observer for Csv {
         let (o, u) = (s.outputs, s.input);
         println!(
             "{},{},{},{},{},{},{},{},{},{},{},{}",
-            s.time, o.x, o.xd, o.z, o.cp, o.cmp, u.cop, u.tau_w, u.zdd, o.theta_w, s.at_rest, s.fallen
+            s.time,
+            o.x,
+            o.xd,
+            o.z,
+            o.cp,
+            o.cmp,
+            u.cop,
+            u.tau_w,
+            u.zdd,
+            o.theta_w,
+            s.at_rest,
+            s.fallen
         );
     }
 }

@@ -9,7 +9,10 @@
 /// LIPM closed form for constant CoP p: `(x(t), xdot(t))`.
 pub fn lipm_closed_form(x0: f64, xd0: f64, p: f64, omega: f64, t: f64) -> (f64, f64) {
     let (c, s) = ((omega * t).cosh(), (omega * t).sinh());
-    (p + (x0 - p) * c + xd0 / omega * s, (x0 - p) * omega * s + xd0 * c)
+    (
+        p + (x0 - p) * c + xd0 / omega * s,
+        (x0 - p) * omega * s + xd0 * c,
+    )
 }
 
 /// LIPM orbital energy about p: `xdot^2/2 - omega^2 (x - p)^2/2` (conserved for constant p).
@@ -18,7 +21,14 @@ pub fn orbital_energy(x: f64, xd: f64, p: f64, omega: f64) -> f64 {
 }
 
 /// Pratt's bang-bang widening of the capture band in m (one side).
-pub fn flywheel_widening(tau_max: f64, theta_max: f64, inertia: f64, mass: f64, g: f64, omega: f64) -> f64 {
+pub fn flywheel_widening(
+    tau_max: f64,
+    theta_max: f64,
+    inertia: f64,
+    mass: f64,
+    g: f64,
+    omega: f64,
+) -> f64 {
     if tau_max <= 0.0 || theta_max <= 0.0 {
         return 0.0;
     }

@@ -19,7 +19,7 @@ pub fn rk4<M: BalanceModel + ?Sized>(model: &M, s: &State, u: &Input, h: f64) ->
 /// Splits an interval `h` into `(whole steps of dt, remaining partial step)`.
 /// The remainder is 0.0 when `h` is a whole number of steps up to 1e-9 relative.
 pub fn split_interval(h: f64, dt: f64) -> (u64, f64) {
-    if !(h > 0.0) || !(dt > 0.0) {
+    if h.is_nan() || dt.is_nan() || h <= 0.0 || dt <= 0.0 {
         return (0, 0.0);
     }
     let k = h / dt;
@@ -39,7 +39,7 @@ mod tests {
     fn split_counts_whole_steps_and_remainder() {
         assert_eq!(split_interval(0.1, 0.001), (100, 0.0));
         assert_eq!(split_interval(0.10000000000000003, 0.001), (100, 0.0));
-        assert_eq!(split_interval(0.099999999999999978, 0.001), (100, 0.0));
+        assert_eq!(split_interval(0.3 - 0.2, 0.001), (100, 0.0));
         let (n, r) = split_interval(0.0105, 0.001);
         assert_eq!(n, 10);
         assert!((r - 0.0005).abs() < 1e-15);

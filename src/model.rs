@@ -11,7 +11,9 @@ use serde::Serialize;
 use std::fmt;
 use std::str::FromStr;
 
-use crate::models::{elippfm::Elippfm, ip::Ip, lipm::Lipm, lippfm::Lippfm, mmipm::Mmipm, tmipm::Tmipm};
+use crate::models::{
+    elippfm::Elippfm, ip::Ip, lipm::Lipm, lippfm::Lippfm, mmipm::Mmipm, tmipm::Tmipm,
+};
 use crate::params::{ParamError, Params};
 
 /// Largest state dimension of any model; smaller states are zero-padded.
@@ -75,9 +77,18 @@ impl ModelKind {
     /// Which actuators the model has.
     pub fn capabilities(self) -> Capabilities {
         match self {
-            ModelKind::Lippfm => Capabilities { flywheel: true, height: false },
-            ModelKind::Elippfm => Capabilities { flywheel: true, height: true },
-            _ => Capabilities { flywheel: false, height: false },
+            ModelKind::Lippfm => Capabilities {
+                flywheel: true,
+                height: false,
+            },
+            ModelKind::Elippfm => Capabilities {
+                flywheel: true,
+                height: true,
+            },
+            _ => Capabilities {
+                flywheel: false,
+                height: false,
+            },
         }
     }
 }

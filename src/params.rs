@@ -339,13 +339,21 @@ mod tests {
     #[test]
     fn bad_values_name_the_parameter() {
         let mut p = Params::default();
-        for (name, v) in [("robot.m_c", -1.0), ("m_c", f64::NAN), ("zc", 0.0), ("foot_length", 0.0)] {
+        for (name, v) in [
+            ("robot.m_c", -1.0),
+            ("m_c", f64::NAN),
+            ("zc", 0.0),
+            ("foot_length", 0.0),
+        ] {
             let err = p.set(name, v).unwrap_err().to_string();
             assert!(err.contains(name.rsplit('.').next().unwrap()), "{err}");
         }
         assert!(matches!(p.set("nope", 1.0), Err(ParamError::Unknown(_))));
         assert!(matches!(p.apply_override("zc"), Err(ParamError::Syntax(_))));
-        assert!(matches!(p.apply_override("zc=abc"), Err(ParamError::Syntax(_))));
+        assert!(matches!(
+            p.apply_override("zc=abc"),
+            Err(ParamError::Syntax(_))
+        ));
         p.apply_override("zc=0.47").unwrap();
         assert_eq!(p.zc, 0.47);
         p.zc = 0.6;

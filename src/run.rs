@@ -24,7 +24,7 @@ use serde::Serialize;
 use crate::integrate::{rk4, split_interval};
 use crate::model::{BalanceModel, Input, Model, ModelKind, Outputs, State};
 use crate::params::{ParamError, Params};
-use crate::strategy::{balance, StrategySet, StrategyError};
+use crate::strategy::{balance, StrategyError, StrategySet};
 
 /// Who drives the model's inputs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -157,7 +157,14 @@ pub struct Simulator {
 
 impl Simulator {
     /// A simulator at time `t0` from COM position `x0` (m) and velocity `xd0` (m/s).
-    pub fn new(kind: ModelKind, params: Params, control: Control, x0: f64, xd0: f64, t0: f64) -> Result<Self, SetupError> {
+    pub fn new(
+        kind: ModelKind,
+        params: Params,
+        control: Control,
+        x0: f64,
+        xd0: f64,
+        t0: f64,
+    ) -> Result<Self, SetupError> {
         let model = Model::new(kind, &params)?;
         if let Control::Strategy(set) = control {
             set.check(kind)?;
@@ -192,7 +199,12 @@ impl Simulator {
 
     /// Sets the external inputs (push always applies; the rest only under [`Control::External`]).
     pub fn set_external(&mut self, u: Input) -> Result<(), InputError> {
-        for (name, value) in [("cop", u.cop), ("tau_w", u.tau_w), ("zdd", u.zdd), ("push", u.push)] {
+        for (name, value) in [
+            ("cop", u.cop),
+            ("tau_w", u.tau_w),
+            ("zdd", u.zdd),
+            ("push", u.push),
+        ] {
             if !value.is_finite() {
                 return Err(InputError { name, value });
             }
@@ -223,8 +235,16 @@ impl Simulator {
             }
             Control::External => Input {
                 cop: self.external.cop.clamp(p.cop_min(), p.cop_max()),
-                tau_w: if caps.flywheel { self.external.tau_w.clamp(-p.tau_max, p.tau_max) } else { 0.0 },
-                zdd: if caps.height { self.external.zdd.clamp(-p.zdd_max, p.zdd_max) } else { 0.0 },
+                tau_w: if caps.flywheel {
+                    self.external.tau_w.clamp(-p.tau_max, p.tau_max)
+                } else {
+                    0.0
+                },
+                zdd: if caps.height {
+                    self.external.zdd.clamp(-p.zdd_max, p.zdd_max)
+                } else {
+                    0.0
+                },
                 push: 0.0,
             },
         };
@@ -288,23 +308,28 @@ impl Simulator {
         self.monitor.peak_theta = self.monitor.peak_theta.max(o.theta_w.abs());
         let (set, hip_free) = match self.control {
             Control::Strategy(set) => (set, set.hip),
-            Control::External => (StrategySet { ankle: true, hip: true, height: true }, true),
+            Control::External => (
+                StrategySet {
+                    ankle: true,
+                    hip: true,
+                    height: true,
+                },
+                true,
+            ),
         };
         let xi = balance::capture_point(&self.model, &self.state, hip_free);
         let (lo, hi) = balance::holdable(&p, set);
         let height_range = (p.z_min - p.zc, p.z_max - p.zc);
         let dz = layout.height.map_or(0.0, |i| self.state[i]);
 
+        let reach = self.reach_margin(lipm.mass);
         let fall = if !self.state.iter().all(|v| v.is_finite()) {
             Some(FallReason::NotFinite)
         } else if layout.flywheel.is_some() && o.theta_w.abs() > p.theta_max + 1e-7 {
             Some(FallReason::FlywheelAngleLimit)
         } else if dz < height_range.0 - 1e-9 || dz > height_range.1 + 1e-9 {
             Some(FallReason::HeightRange)
-        } else if {
-            let reach = self.reach_margin(lipm.mass);
-            xi > hi + reach || xi < lo - reach
-        } {
+        } else if xi > hi + reach || xi < lo - reach {
             Some(FallReason::CapturePointBeyondReach)
         } else if (o.x - p.foot_centre()).abs() > 0.25 + 0.5 * p.foot_length {
             Some(FallReason::ComFarOutsideFoot)
@@ -438,5 +463,8 @@ pub fn run_case(
         }
         sim.advance(params.dt);
     }
-    Ok(RunResult { outcome: sim.monitor.outcome, monitor: sim.monitor })
+    Ok(RunResult {
+        outcome: sim.monitor.outcome,
+        monitor: sim.monitor,
+    })
 }

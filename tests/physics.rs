@@ -19,14 +19,27 @@ fn lipm_matches_cosh_sinh_closed_form_over_two_seconds() {
     let p = Params::default();
     let omega = (p.g / p.zc).sqrt();
     let (x0, xd0, cop) = (0.01, -0.05, 0.02);
-    let mut sim = external(ModelKind::Lipm, p, x0, xd0, Input { cop, ..Input::default() });
+    let mut sim = external(
+        ModelKind::Lipm,
+        p,
+        x0,
+        xd0,
+        Input {
+            cop,
+            ..Input::default()
+        },
+    );
     for k in 1..=20 {
         sim.advance(0.1);
         let t = 0.1 * k as f64;
         let (x, xd) = lipm_closed_form(x0, xd0, cop, omega, t);
         let o = sim.outputs();
         assert!(((o.x - x) / x).abs() < 1e-9, "t={t}: x {} vs {x}", o.x);
-        assert!(((o.xd - xd) / xd).abs() < 1e-9, "t={t}: xd {} vs {xd}", o.xd);
+        assert!(
+            ((o.xd - xd) / xd).abs() < 1e-9,
+            "t={t}: xd {} vs {xd}",
+            o.xd
+        );
         assert!((sim.time() - t).abs() < 1e-12);
     }
 }
@@ -37,7 +50,16 @@ fn lipm_conserves_orbital_energy() {
     let omega = (p.g / p.zc).sqrt();
     let (x0, xd0, cop) = (0.03, -0.2, -0.01);
     let e0 = orbital_energy(x0, xd0, cop, omega);
-    let mut sim = external(ModelKind::Lipm, p, x0, xd0, Input { cop, ..Input::default() });
+    let mut sim = external(
+        ModelKind::Lipm,
+        p,
+        x0,
+        xd0,
+        Input {
+            cop,
+            ..Input::default()
+        },
+    );
     for _ in 0..20 {
         sim.advance(0.1);
         let o = sim.outputs();
@@ -70,7 +92,11 @@ fn tmipm_and_mmipm_with_massless_swing_leg_equal_the_lipm() {
         let m = Model::new(kind, &p).unwrap();
         assert!((m.lipm().omega - lipm.lipm().omega).abs() < 1e-15);
         let (mut a, mut b) = (m.initial_state(0.02, 0.1), lipm.initial_state(0.02, 0.1));
-        let u = Input { cop: 0.01, push: 3.0, ..Input::default() };
+        let u = Input {
+            cop: 0.01,
+            push: 3.0,
+            ..Input::default()
+        };
         for _ in 0..1000 {
             a = ipm::integrate::rk4(&m, &a, &u, 1e-3);
             b = ipm::integrate::rk4(&lipm, &b, &u, 1e-3);
@@ -92,7 +118,10 @@ fn tmipm_swing_mass_enters_the_effective_height() {
 #[test]
 fn lippfm_without_torque_equals_the_lipm() {
     let p = Params::default();
-    let u = Input { cop: -0.02, ..Input::default() };
+    let u = Input {
+        cop: -0.02,
+        ..Input::default()
+    };
     let mut a = external(ModelKind::Lippfm, p, 0.01, 0.15, u);
     let mut b = external(ModelKind::Lipm, p, 0.01, 0.15, u);
     for _ in 0..100 {
@@ -110,7 +139,17 @@ fn lippfm_torque_acts_through_the_cmp() {
     let omega = (p.g / p.zc).sqrt();
     let (cop, tau) = (0.01, 2.0);
     let cmp = cop + tau / (m * p.g);
-    let mut sim = external(ModelKind::Lippfm, p, 0.0, 0.1, Input { cop, tau_w: tau, ..Input::default() });
+    let mut sim = external(
+        ModelKind::Lippfm,
+        p,
+        0.0,
+        0.1,
+        Input {
+            cop,
+            tau_w: tau,
+            ..Input::default()
+        },
+    );
     sim.advance(1.0);
     let (x, xd) = lipm_closed_form(0.0, 0.1, cmp, omega, 1.0);
     let o = sim.outputs();
@@ -126,7 +165,10 @@ fn ip_approaches_lipm_at_small_angles() {
     p.z_max = p.l0;
     let mut rel = Vec::new();
     for amp in [1e-2, 1e-3] {
-        let u = Input { cop: 0.0, ..Input::default() };
+        let u = Input {
+            cop: 0.0,
+            ..Input::default()
+        };
         let mut ip = external(ModelKind::Ip, p, amp, 0.0, u);
         let mut lipm = external(ModelKind::Lipm, p, amp, 0.0, u);
         ip.advance(0.5);
@@ -135,7 +177,10 @@ fn ip_approaches_lipm_at_small_angles() {
     }
     assert!(rel[1] < 1e-4, "{rel:?}");
     let ratio = rel[0] / rel[1];
-    assert!((50.0..200.0).contains(&ratio), "relative error should scale with amplitude^2: {rel:?}");
+    assert!(
+        (50.0..200.0).contains(&ratio),
+        "relative error should scale with amplitude^2: {rel:?}"
+    );
 }
 
 #[test]
@@ -149,7 +194,17 @@ fn enhanced_lippfm_is_a_lippf_with_its_own_omega() {
     assert!((omega - (mu * p.g / gamma).sqrt()).abs() < 1e-12);
     let (cop, tau) = (-0.01, 1.5);
     let cmp = cop + tau / (mass * p.g);
-    let mut sim = external(ModelKind::Elippfm, p, 0.005, 0.05, Input { cop, tau_w: tau, ..Input::default() });
+    let mut sim = external(
+        ModelKind::Elippfm,
+        p,
+        0.005,
+        0.05,
+        Input {
+            cop,
+            tau_w: tau,
+            ..Input::default()
+        },
+    );
     for k in 1..=10 {
         sim.advance(0.1);
         let (x, xd) = lipm_closed_form(0.005, 0.05, cmp, omega, 0.1 * k as f64);
@@ -167,7 +222,12 @@ fn enhanced_lippfm_relative_flywheel_angle_follows_the_printed_third_row() {
     let gamma = p.m_c * p.l0 * p.l0 + p.pendulum_inertia;
     let mu = p.leg_mass() * p.pendulum_com + p.m_c * p.l0;
     let s = m.initial_state(0.02, 0.0);
-    let u = Input { cop: 0.01, tau_w: 0.7, zdd: 0.05, push: 0.0 };
+    let u = Input {
+        cop: 0.01,
+        tau_w: 0.7,
+        zdd: 0.05,
+        push: 0.0,
+    };
     let tau_a = -u.cop * (p.m_c + p.leg_mass()) * (p.g + u.zdd);
     let expected = -mu * (p.g + u.zdd) / gamma * s[0] - tau_a / gamma
         + (gamma + p.flywheel_inertia) / (gamma * p.flywheel_inertia) * u.tau_w;
@@ -177,7 +237,13 @@ fn enhanced_lippfm_relative_flywheel_angle_follows_the_printed_third_row() {
 #[test]
 fn ankle_maps_equal_the_capture_band_at_every_grid_point() {
     let mut cfg = StudyConfig::paper();
-    cfg.models = vec![ModelKind::Lipm, ModelKind::Tmipm, ModelKind::Mmipm, ModelKind::Lippfm, ModelKind::Elippfm];
+    cfg.models = vec![
+        ModelKind::Lipm,
+        ModelKind::Tmipm,
+        ModelKind::Mmipm,
+        ModelKind::Lippfm,
+        ModelKind::Elippfm,
+    ];
     cfg.sets = Some(vec![StrategySet::ANKLE]);
     let res = run_study(&cfg).unwrap();
     for c in &res.combos {
@@ -190,7 +256,12 @@ fn ankle_maps_equal_the_capture_band_at_every_grid_point() {
     let omega = (p.g / p.zc).sqrt();
     for r in res.cases.iter().filter(|r| r.case.model == ModelKind::Lipm) {
         let xi = r.case.x0 + r.case.xd0 / omega;
-        assert_eq!(r.result.recovered(), (-0.05..=0.05).contains(&xi), "{:?}", r.case);
+        assert_eq!(
+            r.result.recovered(),
+            (-0.05..=0.05).contains(&xi),
+            "{:?}",
+            r.case
+        );
     }
 }
 
@@ -201,7 +272,10 @@ fn ankle_bisection_matches_the_capture_point_velocity() {
         let b = max_recoverable_velocity(kind, StrategySet::ANKLE, &p, 0.0, 1e-4).unwrap();
         let theory = (p.g / p.zc).sqrt() * p.cop_max();
         let (lo, hi) = (b.recovered.unwrap(), b.fallen.unwrap());
-        assert!(lo <= theory + 1e-6 && theory <= hi + 1e-6, "{kind}: [{lo}, {hi}] vs {theory}");
+        assert!(
+            lo <= theory + 1e-6 && theory <= hi + 1e-6,
+            "{kind}: [{lo}, {hi}] vs {theory}"
+        );
     }
 }
 
@@ -216,11 +290,18 @@ fn ankle_and_flywheel_band_matches_pratts_bang_bang_widening() {
         let omega = (p.g / p.zc).sqrt();
         let widening = flywheel_widening(tau_max, theta_max, inertia, p.lumped_mass(), p.g, omega);
         let theory = omega * (p.cop_max() + widening);
-        let set = StrategySet { ankle: true, hip: true, height: false };
+        let set = StrategySet {
+            ankle: true,
+            hip: true,
+            height: false,
+        };
         let b = max_recoverable_velocity(ModelKind::Lippfm, set, &p, 0.0, 1e-4).unwrap();
         let est = b.estimate().unwrap();
         // The 1 ms zero-order hold moves the switching instant by at most one step.
-        assert!((est - theory).abs() < 5e-4, "J={inertia} th={theta_max} tau={tau_max}: {est} vs {theory}");
+        assert!(
+            (est - theory).abs() < 5e-4,
+            "J={inertia} th={theta_max} tau={tau_max}: {est} vs {theory}"
+        );
         assert!(widening > 1e-3);
         assert!(est > omega * p.cop_max() + 0.5 * omega * widening);
     }
@@ -240,7 +321,12 @@ fn recovery_respects_every_limit() {
         }
         // A falling Enhanced LIPPFM body can drag the hip past its limit; a recovery never does.
         if r.result.recovered() {
-            assert!(m.peak_theta <= p.theta_max + 1e-7, "{:?} {}", r.case, m.peak_theta);
+            assert!(
+                m.peak_theta <= p.theta_max + 1e-7,
+                "{:?} {}",
+                r.case,
+                m.peak_theta
+            );
         }
         assert!(m.peak_zdd <= p.zdd_max + 1e-15);
     }

@@ -5,12 +5,24 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn ipm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ipm")).args(args).output().expect("ipm runs")
+    Command::new(env!("CARGO_BIN_EXE_ipm"))
+        .args(args)
+        .output()
+        .expect("ipm runs")
 }
 
 fn small_study(out: &Path, extra: &[&str]) -> Output {
     let out = out.to_str().expect("utf-8 temp path");
-    let mut args = vec!["study", "--quiet", "--out", out, "--models", "lipm,lippfm", "--strategies", "ankle,ankle+hip"];
+    let mut args = vec![
+        "study",
+        "--quiet",
+        "--out",
+        out,
+        "--models",
+        "lipm,lippfm",
+        "--strategies",
+        "ankle,ankle+hip",
+    ];
     args.extend_from_slice(extra);
     ipm(&args)
 }
@@ -20,7 +32,12 @@ fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
         .expect("out dir")
         .map(|e| e.expect("entry").path())
         .filter(|p| p.is_file())
-        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), fs::read(&p).unwrap()))
+        .map(|p| {
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                fs::read(&p).unwrap(),
+            )
+        })
         .collect();
     files.sort();
     files
@@ -30,7 +47,11 @@ fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
 fn study_writes_maps_tables_and_summary() {
     let dir = tempfile::tempdir().unwrap();
     let out = small_study(dir.path(), &[]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     for f in [
         "runs.csv",
         "runs.json",
@@ -50,7 +71,8 @@ fn study_writes_maps_tables_and_summary() {
     assert!(header.contains("robot.zc") && header.contains("limits.tau_max"));
     // lipm/ankle, lippfm/ankle, lippfm/ankle+hip: 3 x 231 rows.
     assert_eq!(csv.lines().count(), 1 + 3 * 231);
-    let json: serde_json::Value = serde_json::from_str(&fs::read_to_string(dir.path().join("runs.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.path().join("runs.json")).unwrap()).unwrap();
     assert_eq!(json["runs"].as_array().unwrap().len(), 3 * 231);
     assert_eq!(json["parameters"]["robot.zc"], 0.45);
     let md = fs::read_to_string(dir.path().join("summary.md")).unwrap();
@@ -62,7 +84,9 @@ fn study_writes_maps_tables_and_summary() {
 #[test]
 fn same_arguments_give_the_same_bytes() {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    assert!(small_study(a.path(), &["--param", "robot.zc=0.47"]).status.success());
+    assert!(small_study(a.path(), &["--param", "robot.zc=0.47"])
+        .status
+        .success());
     assert!(small_study(b.path(), &["--zc", "0.47"]).status.success());
     let (sa, sb) = (snapshot(a.path()), snapshot(b.path()));
     assert_eq!(sa.len(), sb.len());
@@ -77,10 +101,28 @@ fn finer_grids_and_parameter_overrides_apply() {
     let dir = tempfile::tempdir().unwrap();
     let out = small_study(
         dir.path(),
-        &["--x0-min", "-0.05", "--x0-max", "0.05", "--x0-step", "0.01", "--xdot0-step", "0.05", "--foot-length", "0.12", "--tau-max", "4"],
+        &[
+            "--x0-min",
+            "-0.05",
+            "--x0-max",
+            "0.05",
+            "--x0-step",
+            "0.01",
+            "--xdot0-step",
+            "0.05",
+            "--foot-length",
+            "0.12",
+            "--tau-max",
+            "4",
+        ],
     );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let json: serde_json::Value = serde_json::from_str(&fs::read_to_string(dir.path().join("runs.json")).unwrap()).unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.path().join("runs.json")).unwrap()).unwrap();
     assert_eq!(json["runs"].as_array().unwrap().len(), 3 * 11 * 21);
     assert_eq!(json["parameters"]["robot.foot_length"], 0.12);
     assert_eq!(json["parameters"]["limits.tau_max"], 4.0);
@@ -100,8 +142,14 @@ fn bad_input_names_the_problem_and_keeps_earlier_results() {
         (&["--x0-step", "0"], "grid step for x0"),
         (&["--xdot0-step", "-1"], "grid step for xdot0"),
         (&["--models", "lipm,walker"], "unknown model `walker`"),
-        (&["--strategies", "ankle+jump"], "unknown strategy `ankle+jump`"),
-        (&["--param", "robot.nope=1"], "unknown parameter `robot.nope`"),
+        (
+            &["--strategies", "ankle+jump"],
+            "unknown strategy `ankle+jump`",
+        ),
+        (
+            &["--param", "robot.nope=1"],
+            "unknown parameter `robot.nope`",
+        ),
         (&["--param", "zc"], "cannot parse parameter override `zc`"),
         (&["--tolerance", "0"], "bisection tolerance"),
     ];
@@ -109,8 +157,15 @@ fn bad_input_names_the_problem_and_keeps_earlier_results() {
         let out = small_study(dir.path(), extra);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{extra:?} should fail");
-        assert!(err.contains(needle), "{extra:?}: message `{err}` should name `{needle}`");
-        assert_eq!(snapshot(dir.path()), before, "{extra:?} touched earlier results");
+        assert!(
+            err.contains(needle),
+            "{extra:?}: message `{err}` should name `{needle}`"
+        );
+        assert_eq!(
+            snapshot(dir.path()),
+            before,
+            "{extra:?} touched earlier results"
+        );
     }
 }
 
@@ -122,7 +177,10 @@ fn unwritable_out_is_a_clear_error() {
     let out = small_study(&file.join("study"), &[]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("cannot write study output") && err.contains("a-file"), "{err}");
+    assert!(
+        err.contains("cannot write study output") && err.contains("a-file"),
+        "{err}"
+    );
     assert_eq!(fs::read(&file).unwrap(), b"x");
 }
 

@@ -13,7 +13,11 @@ use ipm::strategy::StrategySet;
 use ipm::study::{self, Axis, Grid, StudyConfig};
 
 #[derive(Parser)]
-#[command(name = "ipm", version, about = "Inverted-pendulum balance models, push-recovery study and FMUs")]
+#[command(
+    name = "ipm",
+    version,
+    about = "Inverted-pendulum balance models, push-recovery study and FMUs"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -50,7 +54,11 @@ enum Command {
 #[derive(Args, Clone)]
 struct StudyArgs {
     /// Models to run (comma separated): ip, lipm, tmipm, mmipm, lippfm, elippfm.
-    #[arg(long, value_delimiter = ',', default_value = "ip,lipm,tmipm,mmipm,lippfm,elippfm")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "ip,lipm,tmipm,mmipm,lippfm,elippfm"
+    )]
     models: Vec<String>,
     /// Strategy sets (comma separated, e.g. ankle,ankle+hip); default: every set each model has.
     #[arg(long, value_delimiter = ',')]
@@ -74,7 +82,12 @@ struct StudyArgs {
     #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
     xdot0_step: f64,
     /// Parameter override NAME=VALUE (repeatable; names as in `ipm params`, group prefix optional).
-    #[arg(long = "param", short = 'p', value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    #[arg(
+        long = "param",
+        short = 'p',
+        value_name = "NAME=VALUE",
+        allow_hyphen_values = true
+    )]
     params: Vec<String>,
     /// Shortcut for --param robot.zc=VALUE (COM height, m).
     #[arg(long, allow_hyphen_values = true)]
@@ -105,13 +118,22 @@ impl StudyArgs {
         let sets = if self.strategies.is_empty() {
             None
         } else {
-            Some(self.strategies.iter().map(|s| s.parse::<StrategySet>()).collect::<Result<Vec<_>, _>>()?)
+            Some(
+                self.strategies
+                    .iter()
+                    .map(|s| s.parse::<StrategySet>())
+                    .collect::<Result<Vec<_>, _>>()?,
+            )
         };
         let mut params = Params::default();
         for o in &self.params {
             params.apply_override(o)?;
         }
-        for (name, v) in [("robot.zc", self.zc), ("robot.foot_length", self.foot_length), ("limits.tau_max", self.tau_max)] {
+        for (name, v) in [
+            ("robot.zc", self.zc),
+            ("robot.foot_length", self.foot_length),
+            ("limits.tau_max", self.tau_max),
+        ] {
             if let Some(v) = v {
                 params.set(name, v)?;
             }
@@ -121,7 +143,14 @@ impl StudyArgs {
             x0: Axis::new("x0", self.x0_min, self.x0_max, self.x0_step)?,
             xd0: Axis::new("xdot0", self.xdot0_min, self.xdot0_max, self.xdot0_step)?,
         };
-        let cfg = StudyConfig { models, sets, grid, params, bisection_tol: self.tolerance, progress: !self.quiet };
+        let cfg = StudyConfig {
+            models,
+            sets,
+            grid,
+            params,
+            bisection_tol: self.tolerance,
+            progress: !self.quiet,
+        };
         cfg.combos()?;
         Ok(cfg)
     }
@@ -132,7 +161,11 @@ fn run_study(out: &Path, args: &StudyArgs) -> CliResult {
     study::output::check_writable(out)?;
     let start = Instant::now();
     let res = study::run_study(&cfg)?;
-    info!(runs = res.cases.len(), seconds = start.elapsed().as_secs_f64(), "study ran");
+    info!(
+        runs = res.cases.len(),
+        seconds = start.elapsed().as_secs_f64(),
+        "study ran"
+    );
     let files = study::output::write_study(out, &res)?;
     for c in &res.combos {
         info!(
@@ -141,11 +174,18 @@ fn run_study(out: &Path, args: &StudyArgs) -> CliResult {
             c.set.to_string(),
             c.recovered,
             c.total,
-            c.bisection.estimate().map_or("-".into(), |v| format!("{v:.4}")),
+            c.bisection
+                .estimate()
+                .map_or("-".into(), |v| format!("{v:.4}")),
             c.bisection.theory
         );
     }
-    println!("study: {} runs, {} files in {}", res.cases.len(), files.len(), out.display());
+    println!(
+        "study: {} runs, {} files in {}",
+        res.cases.len(),
+        files.len(),
+        out.display()
+    );
     Ok(())
 }
 
@@ -159,7 +199,10 @@ fn run_fmu(out: &Path) -> CliResult {
 }
 
 fn list_params() -> CliResult {
-    println!("{:28} {:>10} {:8} {:>22}  meaning", "name", "default", "unit", "range");
+    println!(
+        "{:28} {:>10} {:8} {:>22}  meaning",
+        "name", "default", "unit", "range"
+    );
     for s in PARAMS {
         let low = match s.lower {
             ipm::params::Lower::Inclusive => "[",
@@ -190,7 +233,9 @@ fn main() -> ExitCode {
             // Validate the study arguments before the (long) FMU build.
             match study.config() {
                 Err(e) => Err(e),
-                Ok(_) => run_fmu(&out.join("fmu")).and_then(|_| run_study(&out.join("study"), study)),
+                Ok(_) => {
+                    run_fmu(&out.join("fmu")).and_then(|_| run_study(&out.join("study"), study))
+                }
             }
         }
         Command::Study { out, study } => run_study(out, study),

@@ -40,12 +40,36 @@ pub struct Elippfm {
 }
 
 const STATES: &[StateVar] = &[
-    StateVar { name: "pendulum.theta", unit: "rad", description: "pendulum angle from the vertical" },
-    StateVar { name: "pendulum.theta_d", unit: "rad/s", description: "pendulum rate" },
-    StateVar { name: "flywheel.theta", unit: "rad", description: "flywheel angle relative to the pendulum (hip angle)" },
-    StateVar { name: "flywheel.theta_d", unit: "rad/s", description: "flywheel rate relative to the pendulum" },
-    StateVar { name: "com.dz", unit: "m", description: "COM height excursion from nominal" },
-    StateVar { name: "com.dzd", unit: "m/s", description: "vertical COM velocity" },
+    StateVar {
+        name: "pendulum.theta",
+        unit: "rad",
+        description: "pendulum angle from the vertical",
+    },
+    StateVar {
+        name: "pendulum.theta_d",
+        unit: "rad/s",
+        description: "pendulum rate",
+    },
+    StateVar {
+        name: "flywheel.theta",
+        unit: "rad",
+        description: "flywheel angle relative to the pendulum (hip angle)",
+    },
+    StateVar {
+        name: "flywheel.theta_d",
+        unit: "rad/s",
+        description: "flywheel rate relative to the pendulum",
+    },
+    StateVar {
+        name: "com.dz",
+        unit: "m",
+        description: "COM height excursion from nominal",
+    },
+    StateVar {
+        name: "com.dzd",
+        unit: "m/s",
+        description: "vertical COM velocity",
+    },
 ];
 
 impl Elippfm {
@@ -93,7 +117,10 @@ impl BalanceModel for Elippfm {
         STATES
     }
     fn layout(&self) -> StateLayout {
-        StateLayout { flywheel: Some(2), height: Some(4) }
+        StateLayout {
+            flywheel: Some(2),
+            height: Some(4),
+        }
     }
     fn initial_state(&self, x0: f64, xd0: f64) -> State {
         let k = self.mass() / self.mu();
@@ -133,6 +160,10 @@ impl BalanceModel for Elippfm {
     }
     fn lipm(&self) -> LipmEquivalent {
         let omega_locked = (self.mu() * self.g / (self.gamma() + self.i_w)).sqrt();
-        LipmEquivalent { omega: self.omega(), omega_locked, mass: self.mass() }
+        LipmEquivalent {
+            omega: self.omega(),
+            omega_locked,
+            mass: self.mass(),
+        }
     }
 }

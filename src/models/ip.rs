@@ -22,14 +22,26 @@ pub struct Ip {
 }
 
 const STATES: &[StateVar] = &[
-    StateVar { name: "pendulum.theta", unit: "rad", description: "pendulum angle from the vertical, forward positive" },
-    StateVar { name: "pendulum.theta_d", unit: "rad/s", description: "pendulum angular rate" },
+    StateVar {
+        name: "pendulum.theta",
+        unit: "rad",
+        description: "pendulum angle from the vertical, forward positive",
+    },
+    StateVar {
+        name: "pendulum.theta_d",
+        unit: "rad/s",
+        description: "pendulum angular rate",
+    },
 ];
 
 impl Ip {
     /// From the parameter table: length `robot.l0`, the lumped mass.
     pub fn new(p: &Params) -> Self {
-        Self { length: p.l0, mass: p.lumped_mass(), g: p.g }
+        Self {
+            length: p.l0,
+            mass: p.lumped_mass(),
+            g: p.g,
+        }
     }
 
     fn omega(&self) -> f64 {
@@ -76,6 +88,10 @@ impl BalanceModel for Ip {
         }
     }
     fn lipm(&self) -> LipmEquivalent {
-        LipmEquivalent { omega: self.omega(), omega_locked: self.omega(), mass: self.mass }
+        LipmEquivalent {
+            omega: self.omega(),
+            omega_locked: self.omega(),
+            mass: self.mass,
+        }
     }
 }

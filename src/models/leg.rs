@@ -32,7 +32,10 @@ pub fn leg_pose(l1: f64, l2: f64, ax: f64, az: f64) -> LegPose {
     let (ux, uz) = (ax / d, az / d);
     // Perpendicular that points forward (+x) for a leg hanging down.
     let (px, pz) = (-uz, ux);
-    LegPose { knee: (a * ux + h * px, a * uz + h * pz), ankle: (ax, az) }
+    LegPose {
+        knee: (a * ux + h * px, a * uz + h * pz),
+        ankle: (ax, az),
+    }
 }
 
 /// Up to four point masses carried rigidly with the main mass.
@@ -50,8 +53,16 @@ pub struct HeldLegPendulum {
 
 /// States of the held-leg models: the main mass.
 pub const STATES: &[StateVar] = &[
-    StateVar { name: "main.x", unit: "m", description: "main-mass position, stance-ankle frame" },
-    StateVar { name: "main.xd", unit: "m/s", description: "main-mass velocity" },
+    StateVar {
+        name: "main.x",
+        unit: "m",
+        description: "main-mass position, stance-ankle frame",
+    },
+    StateVar {
+        name: "main.xd",
+        unit: "m/s",
+        description: "main-mass velocity",
+    },
 ];
 
 impl HeldLegPendulum {
@@ -67,7 +78,12 @@ impl HeldLegPendulum {
         for (slot, b) in bodies[1..].iter_mut().zip(leg) {
             *slot = *b;
         }
-        Self { bodies, count: 1 + leg.len().min(3), zc: p.zc, g: p.g }
+        Self {
+            bodies,
+            count: 1 + leg.len().min(3),
+            zc: p.zc,
+            g: p.g,
+        }
     }
 
     fn used(&self) -> &[(f64, f64, f64)] {
@@ -137,7 +153,11 @@ impl HeldLegPendulum {
     pub fn lipm(&self) -> LipmEquivalent {
         let m = self.mass();
         let omega = (self.g * m / self.mz()).sqrt();
-        LipmEquivalent { omega, omega_locked: omega, mass: m }
+        LipmEquivalent {
+            omega,
+            omega_locked: omega,
+            mass: m,
+        }
     }
 }
 

@@ -18,14 +18,26 @@ pub struct Lipm {
 }
 
 const STATES: &[StateVar] = &[
-    StateVar { name: "com.x", unit: "m", description: "COM position, stance-ankle frame" },
-    StateVar { name: "com.xd", unit: "m/s", description: "COM velocity" },
+    StateVar {
+        name: "com.x",
+        unit: "m",
+        description: "COM position, stance-ankle frame",
+    },
+    StateVar {
+        name: "com.xd",
+        unit: "m/s",
+        description: "COM velocity",
+    },
 ];
 
 impl Lipm {
     /// From the parameter table: height `robot.zc`, the lumped mass.
     pub fn new(p: &Params) -> Self {
-        Self { zc: p.zc, mass: p.lumped_mass(), g: p.g }
+        Self {
+            zc: p.zc,
+            mass: p.lumped_mass(),
+            g: p.g,
+        }
     }
 
     /// Natural frequency `sqrt(g/Z_c)` in 1/s.
@@ -66,6 +78,10 @@ impl BalanceModel for Lipm {
         }
     }
     fn lipm(&self) -> LipmEquivalent {
-        LipmEquivalent { omega: self.omega(), omega_locked: self.omega(), mass: self.mass }
+        LipmEquivalent {
+            omega: self.omega(),
+            omega_locked: self.omega(),
+            mass: self.mass,
+        }
     }
 }

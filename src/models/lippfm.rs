@@ -24,16 +24,37 @@ pub struct Lippfm {
 }
 
 const STATES: &[StateVar] = &[
-    StateVar { name: "com.x", unit: "m", description: "COM position, stance-ankle frame" },
-    StateVar { name: "com.xd", unit: "m/s", description: "COM velocity" },
-    StateVar { name: "flywheel.theta", unit: "rad", description: "flywheel angle from the vertical" },
-    StateVar { name: "flywheel.theta_d", unit: "rad/s", description: "flywheel rate" },
+    StateVar {
+        name: "com.x",
+        unit: "m",
+        description: "COM position, stance-ankle frame",
+    },
+    StateVar {
+        name: "com.xd",
+        unit: "m/s",
+        description: "COM velocity",
+    },
+    StateVar {
+        name: "flywheel.theta",
+        unit: "rad",
+        description: "flywheel angle from the vertical",
+    },
+    StateVar {
+        name: "flywheel.theta_d",
+        unit: "rad/s",
+        description: "flywheel rate",
+    },
 ];
 
 impl Lippfm {
     /// From the parameter table: `robot.zc`, the lumped mass, `robot.flywheel_inertia`.
     pub fn new(p: &Params) -> Self {
-        Self { zc: p.zc, mass: p.lumped_mass(), inertia: p.flywheel_inertia, g: p.g }
+        Self {
+            zc: p.zc,
+            mass: p.lumped_mass(),
+            inertia: p.flywheel_inertia,
+            g: p.g,
+        }
     }
 
     /// Natural frequency `sqrt(g/L)` in 1/s.
@@ -47,7 +68,10 @@ impl BalanceModel for Lippfm {
         STATES
     }
     fn layout(&self) -> StateLayout {
-        StateLayout { flywheel: Some(2), height: None }
+        StateLayout {
+            flywheel: Some(2),
+            height: None,
+        }
     }
     fn initial_state(&self, x0: f64, xd0: f64) -> State {
         let mut s = State::zeros();
@@ -78,6 +102,10 @@ impl BalanceModel for Lippfm {
         }
     }
     fn lipm(&self) -> LipmEquivalent {
-        LipmEquivalent { omega: self.omega(), omega_locked: self.omega(), mass: self.mass }
+        LipmEquivalent {
+            omega: self.omega(),
+            omega_locked: self.omega(),
+            mass: self.mass,
+        }
     }
 }

@@ -25,7 +25,9 @@ impl Mmipm {
         let thigh = (p.m_thigh, 0.5 * kx, p.zc + 0.5 * kz);
         let shin = (p.m_shin, 0.5 * (kx + ax), p.zc + 0.5 * (kz + az));
         let foot = (p.m_foot, ax, p.zc + az);
-        Self { body: HeldLegPendulum::new(p, &[thigh, shin, foot]) }
+        Self {
+            body: HeldLegPendulum::new(p, &[thigh, shin, foot]),
+        }
     }
 }
 

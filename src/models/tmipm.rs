@@ -24,7 +24,9 @@ impl Tmipm {
     pub fn new(p: &Params) -> Self {
         let pose = HeldLegPendulum::pose(p);
         let swing = (p.leg_mass(), pose.ankle.0, p.zc + pose.ankle.1);
-        Self { body: HeldLegPendulum::new(p, &[swing]) }
+        Self {
+            body: HeldLegPendulum::new(p, &[swing]),
+        }
     }
 }
 

@@ -17,6 +17,7 @@
 //! - Height: in an emergency `zdd = +zdd_max` while the COM decelerates towards the CMP (more
 //!   effective gravity, more deceleration) and `-zdd_max` while it accelerates away; otherwise
 //!   the vertical velocity is brought to zero. Braking keeps the height in its range.
+//!
 //! Every output is saturated: `|tau_w| <= tau_max`, `|zdd| <= zdd_max`, CoP in the foot.
 
 use super::StrategySet;
@@ -53,7 +54,13 @@ pub struct Memory {
 
 /// Inputs from the strategy set for the state `s` (push force zero; the caller adds it), and the
 /// controller memory to keep if this input is applied.
-pub fn control(model: &Model, p: &Params, set: StrategySet, s: &State, memory: Memory) -> (Input, Memory) {
+pub fn control(
+    model: &Model,
+    p: &Params,
+    set: StrategySet,
+    s: &State,
+    memory: Memory,
+) -> (Input, Memory) {
     let mut memory = memory;
     let layout = model.layout();
     let lipm = model.lipm();
@@ -66,7 +73,10 @@ pub fn control(model: &Model, p: &Params, set: StrategySet, s: &State, memory: M
     let emergency = xi > p_max || xi < p_min;
     let cop_guess = c_star.clamp(p_min, p_max);
 
-    let mut u = Input { cop: cop_guess, ..Input::default() };
+    let mut u = Input {
+        cop: cop_guess,
+        ..Input::default()
+    };
     if let Some(fi) = layout.flywheel {
         u.tau_w = if set.hip {
             flywheel_torque(model, p, s, &u, fi, emergency, xi, mg, &mut memory)
@@ -78,8 +88,20 @@ pub fn control(model: &Model, p: &Params, set: StrategySet, s: &State, memory: M
         (0, _) | (_, None) => None,
         (dir, Some(fi)) => {
             let (_, b) = flywheel_accel(model, s, &u, fi);
-            let profile = BangProfile::remaining(f64::from(dir), s[fi], s[fi + 1], b * p.tau_max, p.theta_max);
-            profile.cop_landing_at(centre, xi, lipm.omega, f64::from(dir) * p.tau_max / mg, p.dt)
+            let profile = BangProfile::remaining(
+                f64::from(dir),
+                s[fi],
+                s[fi + 1],
+                b * p.tau_max,
+                p.theta_max,
+            );
+            profile.cop_landing_at(
+                centre,
+                xi,
+                lipm.omega,
+                f64::from(dir) * p.tau_max / mg,
+                p.dt,
+            )
         }
     };
     u.cop = match bang_cop {
@@ -114,9 +136,15 @@ impl BangProfile {
         // Peak rate r1 where braking must start: a + (r1^2 - r^2)/(2 alpha) + r1^2/(2 alpha) = limit.
         let r1 = (alpha * (limit - a) + 0.5 * r * r).max(0.0).sqrt();
         if r1 >= r {
-            Self { t1: (r1 - r) / alpha, t2: r1 / alpha }
+            Self {
+                t1: (r1 - r) / alpha,
+                t2: r1 / alpha,
+            }
         } else {
-            Self { t1: 0.0, t2: r.max(0.0) / alpha }
+            Self {
+                t1: 0.0,
+                t2: r.max(0.0) / alpha,
+            }
         }
     }
 
@@ -208,7 +236,16 @@ fn flywheel_torque(
         let hold = (a0 / b).abs();
         tau.clamp(-hold - 0.5 * margin * mg, hold + 0.5 * margin * mg)
     };
-    let limited = limit_braking(theta, rate, a0, b, desired.clamp(-tau_max, tau_max), tau_max, theta_max, dt);
+    let limited = limit_braking(
+        theta,
+        rate,
+        a0,
+        b,
+        desired.clamp(-tau_max, tau_max),
+        tau_max,
+        theta_max,
+        dt,
+    );
     if memory.bang != 0 && matches!(limited, Limited::Stop(_)) {
         memory.bang = 0;
     }
@@ -218,7 +255,16 @@ fn flywheel_torque(
 /// Overrides `desired` with braking when one step of it would leave too little room to stop
 /// before `|angle| = limit`. Works for any double integrator `angle_dd = a0 + b u`, `|u| <= u_max`.
 #[allow(clippy::too_many_arguments)]
-fn limit_braking(angle: f64, rate: f64, a0: f64, b: f64, desired: f64, u_max: f64, limit: f64, dt: f64) -> Limited {
+fn limit_braking(
+    angle: f64,
+    rate: f64,
+    a0: f64,
+    b: f64,
+    desired: f64,
+    u_max: f64,
+    limit: f64,
+    dt: f64,
+) -> Limited {
     let acc = a0 + b * desired;
     let rate1 = rate + acc * dt;
     let angle1 = angle + rate * dt + 0.5 * acc * dt * dt;

@@ -42,14 +42,26 @@ pub enum StrategyError {
 
 impl StrategySet {
     /// No strategy: CoP at the ankle, no flywheel torque, no height change.
-    pub const NONE: StrategySet = StrategySet { ankle: false, hip: false, height: false };
+    pub const NONE: StrategySet = StrategySet {
+        ankle: false,
+        hip: false,
+        height: false,
+    };
     /// Ankle alone.
-    pub const ANKLE: StrategySet = StrategySet { ankle: true, hip: false, height: false };
+    pub const ANKLE: StrategySet = StrategySet {
+        ankle: true,
+        hip: false,
+        height: false,
+    };
 
     /// All eight sets, "none" first, in a fixed order.
     pub fn all() -> Vec<StrategySet> {
         (0u8..8)
-            .map(|b| StrategySet { ankle: b & 1 != 0, hip: b & 2 != 0, height: b & 4 != 0 })
+            .map(|b| StrategySet {
+                ankle: b & 1 != 0,
+                hip: b & 2 != 0,
+                height: b & 4 != 0,
+            })
             .collect()
     }
 
@@ -72,7 +84,11 @@ impl StrategySet {
             None
         };
         match missing {
-            Some(actuator) => Err(StrategyError::Unsupported { model, set: self.to_string(), actuator }),
+            Some(actuator) => Err(StrategyError::Unsupported {
+                model,
+                set: self.to_string(),
+                actuator,
+            }),
             None => Ok(()),
         }
     }
@@ -80,10 +96,14 @@ impl StrategySet {
 
 impl fmt::Display for StrategySet {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let parts: Vec<&str> = [(self.ankle, "ankle"), (self.hip, "hip"), (self.height, "height")]
-            .into_iter()
-            .filter_map(|(on, name)| on.then_some(name))
-            .collect();
+        let parts: Vec<&str> = [
+            (self.ankle, "ankle"),
+            (self.hip, "hip"),
+            (self.height, "height"),
+        ]
+        .into_iter()
+        .filter_map(|(on, name)| on.then_some(name))
+        .collect();
         if parts.is_empty() {
             f.write_str("none")
         } else {
@@ -132,9 +152,17 @@ mod tests {
 
     #[test]
     fn sets_follow_model_actuators() {
-        assert_eq!(StrategySet::for_model(ModelKind::Lipm), vec![StrategySet::ANKLE]);
+        assert_eq!(
+            StrategySet::for_model(ModelKind::Lipm),
+            vec![StrategySet::ANKLE]
+        );
         assert_eq!(StrategySet::for_model(ModelKind::Lippfm).len(), 3);
         assert_eq!(StrategySet::for_model(ModelKind::Elippfm).len(), 7);
-        assert!(StrategySet { hip: true, ..StrategySet::NONE }.check(ModelKind::Ip).is_err());
+        assert!(StrategySet {
+            hip: true,
+            ..StrategySet::NONE
+        }
+        .check(ModelKind::Ip)
+        .is_err());
     }
 }

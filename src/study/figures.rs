@@ -37,7 +37,10 @@ trait Figure {
 fn both(dir: &Path, stem: &str, size: (u32, u32), fig: &impl Figure) -> Result<(), FigureError> {
     let png = dir.join(format!("{stem}.png"));
     let svg = dir.join(format!("{stem}.svg"));
-    let fail = |p: &Path, e: Box<dyn std::error::Error>| FigureError { path: p.display().to_string(), message: e.to_string() };
+    let fail = |p: &Path, e: Box<dyn std::error::Error>| FigureError {
+        path: p.display().to_string(),
+        message: e.to_string(),
+    };
     {
         let root = BitMapBackend::new(&png, size).into_drawing_area();
         fig.draw(&root).map_err(|e| fail(&png, e))?;
@@ -71,7 +74,10 @@ impl MapFrame {
     fn new(res: &StudyResults) -> Self {
         let (gx, gv) = (res.grid.x0, res.grid.xd0);
         let (xs, vs) = (gx.points(), gv.points());
-        let (x_last, v_last) = (xs.last().copied().unwrap_or(gx.min), vs.last().copied().unwrap_or(gv.min));
+        let (x_last, v_last) = (
+            xs.last().copied().unwrap_or(gx.min),
+            vs.last().copied().unwrap_or(gv.min),
+        );
         Self {
             x: (gx.min - 0.5 * gx.step, x_last + 0.5 * gx.step),
             v: (gv.min - 0.5 * gv.step, v_last + 0.5 * gv.step),
@@ -102,7 +108,8 @@ fn draw_map<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &MapFigure) 
 where
     DB::ErrorType: 'static,
 {
-    let (title, frame, cells, bands, legend) = (&fig.title, fig.frame, &fig.cells, &fig.bands, &fig.legend);
+    let (title, frame, cells, bands, legend) =
+        (&fig.title, fig.frame, &fig.cells, &fig.bands, &fig.legend);
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 20))
@@ -118,10 +125,16 @@ where
         .draw()?;
     let (hx, hv) = (0.5 * frame.dx, 0.5 * frame.dv);
     chart.draw_series(
-        cells.iter().map(|&(x, v, c)| Rectangle::new([(x - hx, v - hv), (x + hx, v + hv)], c.filled())),
+        cells
+            .iter()
+            .map(|&(x, v, c)| Rectangle::new([(x - hx, v - hv), (x + hx, v + hv)], c.filled())),
     )?;
     for &(band, label) in bands.iter() {
-        let style = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: 2 };
+        let style = ShapeStyle {
+            color: BLACK.to_rgba(),
+            filled: false,
+            stroke_width: 2,
+        };
         for (k, level) in [band.lo, band.hi].into_iter().enumerate() {
             let pts = edge(&band, level, frame.x, frame.v);
             if pts.len() < 2 {
@@ -133,13 +146,18 @@ where
                 chart.draw_series(DashedLineSeries::new(pts, 8, 5, style))?
             };
             if k == 0 {
-                series.label(label.to_string()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                series
+                    .label(label.to_string())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
             }
         }
     }
     for &(color, label) in legend.iter() {
         chart
-            .draw_series(std::iter::once(Rectangle::new([(frame.x.0, frame.v.0), (frame.x.0, frame.v.0)], color.filled())))?
+            .draw_series(std::iter::once(Rectangle::new(
+                [(frame.x.0, frame.v.0), (frame.x.0, frame.v.0)],
+                color.filled(),
+            )))?
             .label(label.to_string())
             .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], color.filled()));
     }
@@ -158,22 +176,49 @@ pub fn map_stem(model: ModelKind, set: &str) -> String {
     format!("map_{}_{}", model.name(), set.replace('+', "-"))
 }
 
-fn combo_map(dir: &Path, res: &StudyResults, combo: &Combo, frame: &MapFrame) -> Result<(), FigureError> {
+fn combo_map(
+    dir: &Path,
+    res: &StudyResults,
+    combo: &Combo,
+    frame: &MapFrame,
+) -> Result<(), FigureError> {
     let cells: Vec<(f64, f64, RGBColor)> = res
         .cases
         .iter()
         .filter(|r| r.case.model == combo.model && r.case.set == combo.set)
-        .map(|r| (r.case.x0, r.case.xd0, if r.result.recovered() { RECOVERED } else { FALLEN }))
+        .map(|r| {
+            (
+                r.case.x0,
+                r.case.xd0,
+                if r.result.recovered() {
+                    RECOVERED
+                } else {
+                    FALLEN
+                },
+            )
+        })
         .collect();
-    let label = if combo.band.exact { "capture-point band (exact)" } else { "capture-point band (approx.)" };
+    let label = if combo.band.exact {
+        "capture-point band (exact)"
+    } else {
+        "capture-point band (approx.)"
+    };
     let fig = MapFigure {
-        title: format!("{} / {}: {} of {} recovered", combo.model, combo.set, combo.recovered, combo.total),
+        title: format!(
+            "{} / {}: {} of {} recovered",
+            combo.model, combo.set, combo.recovered, combo.total
+        ),
         frame,
         cells,
         bands: vec![(combo.band, label)],
         legend: vec![(RECOVERED, "recovered"), (FALLEN, "fallen: step needed")],
     };
-    both(dir, &map_stem(combo.model, &combo.set.to_string()), (720, 540), &fig)
+    both(
+        dir,
+        &map_stem(combo.model, &combo.set.to_string()),
+        (720, 540),
+        &fig,
+    )
 }
 
 fn decision_color(d: Decision) -> RGBColor {
@@ -186,27 +231,56 @@ fn decision_color(d: Decision) -> RGBColor {
     }
 }
 
-fn model_decision_map(dir: &Path, res: &StudyResults, model: ModelKind, frame: &MapFrame) -> Result<bool, FigureError> {
+fn model_decision_map(
+    dir: &Path,
+    res: &StudyResults,
+    model: ModelKind,
+    frame: &MapFrame,
+) -> Result<bool, FigureError> {
     let Some(cells) = decision_map(res, model) else {
         return Ok(false);
     };
     let mut present: Vec<Decision> = cells.iter().map(|c| c.2).collect();
     present.sort();
     present.dedup();
-    let legend: Vec<(RGBColor, &'static str)> = present.iter().map(|&d| (decision_color(d), d.label())).collect();
-    let cells: Vec<(f64, f64, RGBColor)> = cells.into_iter().map(|(x, v, d)| (x, v, decision_color(d))).collect();
+    let legend: Vec<(RGBColor, &'static str)> = present
+        .iter()
+        .map(|&d| (decision_color(d), d.label()))
+        .collect();
+    let cells: Vec<(f64, f64, RGBColor)> = cells
+        .into_iter()
+        .map(|(x, v, d)| (x, v, decision_color(d)))
+        .collect();
     let bands: Vec<(Band, &'static str)> = res
         .combos
         .iter()
         .filter(|c| c.model == model && c.set.ankle && !c.set.height)
-        .map(|c| (c.band, if c.set.hip { "ankle+hip theory" } else { "ankle theory" }))
+        .map(|c| {
+            (
+                c.band,
+                if c.set.hip {
+                    "ankle+hip theory"
+                } else {
+                    "ankle theory"
+                },
+            )
+        })
         .collect();
-    let fig = MapFigure { title: format!("{model}: decision map (which strategies are needed)"), frame, cells, bands, legend };
+    let fig = MapFigure {
+        title: format!("{model}: decision map (which strategies are needed)"),
+        frame,
+        cells,
+        bands,
+        legend,
+    };
     both(dir, &format!("decision_{}", model.name()), (720, 540), &fig)?;
     Ok(true)
 }
 
 struct BarsFigure<'a>(&'a StudyResults);
+
+/// One bar-chart panel: title, y label, y range, and the value a (model, set) contributes.
+type Panel<'a> = (&'a str, &'a str, f64, Box<dyn Fn(&Combo) -> f64>);
 
 impl Figure for BarsFigure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
@@ -229,15 +303,33 @@ where
     };
     let panels = root.split_evenly((1, 2));
     let total = res.combos.first().map_or(1, |c| c.total) as f64;
-    let best = |m: ModelKind| res.combos.iter().filter(|c| c.model == m).max_by_key(|c| (c.recovered, c.set.hip, c.set.height));
-    let ankle = |m: ModelKind| res.combos.iter().find(|c| c.model == m && c.set == crate::strategy::StrategySet::ANKLE);
+    let best = |m: ModelKind| {
+        res.combos
+            .iter()
+            .filter(|c| c.model == m)
+            .max_by_key(|c| (c.recovered, c.set.hip, c.set.height))
+    };
+    let ankle = |m: ModelKind| {
+        res.combos
+            .iter()
+            .find(|c| c.model == m && c.set == crate::strategy::StrategySet::ANKLE)
+    };
     let n = models.len() as f64;
-    let specs: [(&str, &str, f64, Box<dyn Fn(&Combo) -> f64>); 2] = [
-        ("Recovered grid points", "recovered runs", total * 1.15, Box::new(|c: &Combo| c.recovered as f64)),
+    let specs: [Panel; 2] = [
+        (
+            "Recovered grid points",
+            "recovered runs",
+            total * 1.15,
+            Box::new(|c: &Combo| c.recovered as f64),
+        ),
         (
             "Max. recoverable velocity at x0 = 0",
             "xdot0 (m/s)",
-            res.combos.iter().filter_map(|c| c.bisection.estimate()).fold(0.1, f64::max) * 1.35,
+            res.combos
+                .iter()
+                .filter_map(|c| c.bisection.estimate())
+                .fold(0.1, f64::max)
+                * 1.35,
             Box::new(|c: &Combo| c.bisection.estimate().unwrap_or(0.0)),
         ),
     ];
@@ -248,7 +340,10 @@ where
             .x_label_area_size(36)
             .y_label_area_size(56)
             .build_cartesian_2d(-0.5..(n - 0.5), 0.0..*ymax)?;
-        let names: Vec<String> = models.iter().map(|m| m.display_name().to_string()).collect();
+        let names: Vec<String> = models
+            .iter()
+            .map(|m| m.display_name().to_string())
+            .collect();
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -267,20 +362,42 @@ where
         for (i, &m) in models.iter().enumerate() {
             let x = i as f64;
             if let Some(c) = ankle(m) {
-                chart.draw_series(std::iter::once(Rectangle::new([(x - 0.38, 0.0), (x, value(c))], RGBColor(30, 120, 50).filled())))?;
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(x - 0.38, 0.0), (x, value(c))],
+                    RGBColor(30, 120, 50).filled(),
+                )))?;
             }
             if let Some(c) = best(m) {
-                chart.draw_series(std::iter::once(Rectangle::new([(x, 0.0), (x + 0.38, value(c))], RGBColor(140, 210, 120).filled())))?;
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(x, 0.0), (x + 0.38, value(c))],
+                    RGBColor(140, 210, 120).filled(),
+                )))?;
             }
         }
         chart
-            .draw_series(std::iter::once(Rectangle::new([(0.0, 0.0), (0.0, 0.0)], RGBColor(30, 120, 50).filled())))?
+            .draw_series(std::iter::once(Rectangle::new(
+                [(0.0, 0.0), (0.0, 0.0)],
+                RGBColor(30, 120, 50).filled(),
+            )))?
             .label("ankle only")
-            .legend(|(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], RGBColor(30, 120, 50).filled()));
+            .legend(|(x, y)| {
+                Rectangle::new(
+                    [(x, y - 6), (x + 14, y + 6)],
+                    RGBColor(30, 120, 50).filled(),
+                )
+            });
         chart
-            .draw_series(std::iter::once(Rectangle::new([(0.0, 0.0), (0.0, 0.0)], RGBColor(140, 210, 120).filled())))?
+            .draw_series(std::iter::once(Rectangle::new(
+                [(0.0, 0.0), (0.0, 0.0)],
+                RGBColor(140, 210, 120).filled(),
+            )))?
             .label("all strategies of the model")
-            .legend(|(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], RGBColor(140, 210, 120).filled()));
+            .legend(|(x, y)| {
+                Rectangle::new(
+                    [(x, y - 6), (x + 14, y + 6)],
+                    RGBColor(140, 210, 120).filled(),
+                )
+            });
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))

@@ -53,13 +53,22 @@ impl Axis {
             return Err(GridError::Step { axis: name, step });
         }
         if !(min.is_finite() && max.is_finite() && min <= max) {
-            return Err(GridError::Bounds { axis: name, min, max });
+            return Err(GridError::Bounds {
+                axis: name,
+                min,
+                max,
+            });
         }
         let count = ((max - min) / step + 1e-9).floor() + 1.0;
         if count > 100_000.0 {
             return Err(GridError::TooLarge { axis: name, count });
         }
-        Ok(Self { name, min, max, step })
+        Ok(Self {
+            name,
+            min,
+            max,
+            step,
+        })
     }
 
     /// The points, computed as `min + i step` (no accumulated rounding), cleaned of `-0.0`
@@ -93,8 +102,18 @@ impl Grid {
     /// The paper's grid: x0 in [-0.2, 0.2] step 0.02 m, xdot0 in [-0.5, 0.5] step 0.1 m/s.
     pub fn paper() -> Self {
         Self {
-            x0: Axis { name: "x0", min: -0.2, max: 0.2, step: 0.02 },
-            xd0: Axis { name: "xdot0", min: -0.5, max: 0.5, step: 0.1 },
+            x0: Axis {
+                name: "x0",
+                min: -0.2,
+                max: 0.2,
+                step: 0.02,
+            },
+            xd0: Axis {
+                name: "xdot0",
+                min: -0.5,
+                max: 0.5,
+                step: 0.1,
+            },
         }
     }
 
@@ -125,9 +144,21 @@ mod tests {
 
     #[test]
     fn bad_axes_are_rejected() {
-        assert!(matches!(Axis::new("x0", 0.0, 1.0, 0.0), Err(GridError::Step { .. })));
-        assert!(matches!(Axis::new("x0", 0.0, 1.0, f64::NAN), Err(GridError::Step { .. })));
-        assert!(matches!(Axis::new("x0", 1.0, 0.0, 0.1), Err(GridError::Bounds { .. })));
-        assert!(matches!(Axis::new("x0", 0.0, 1.0, 1e-9), Err(GridError::TooLarge { .. })));
+        assert!(matches!(
+            Axis::new("x0", 0.0, 1.0, 0.0),
+            Err(GridError::Step { .. })
+        ));
+        assert!(matches!(
+            Axis::new("x0", 0.0, 1.0, f64::NAN),
+            Err(GridError::Step { .. })
+        ));
+        assert!(matches!(
+            Axis::new("x0", 1.0, 0.0, 0.1),
+            Err(GridError::Bounds { .. })
+        ));
+        assert!(matches!(
+            Axis::new("x0", 0.0, 1.0, 1e-9),
+            Err(GridError::TooLarge { .. })
+        ));
     }
 }

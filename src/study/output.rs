@@ -31,7 +31,10 @@ pub enum OutputError {
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
-    move |source| OutputError::Io { path: path.to_path_buf(), source }
+    move |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 /// Checks that `dir` can be created and written, before any work is done.
@@ -55,7 +58,11 @@ pub fn write_study(dir: &Path, res: &StudyResults) -> Result<Vec<PathBuf>, Outpu
     result
 }
 
-fn stage_and_move(dir: &Path, stage: &Path, res: &StudyResults) -> Result<Vec<PathBuf>, OutputError> {
+fn stage_and_move(
+    dir: &Path,
+    stage: &Path,
+    res: &StudyResults,
+) -> Result<Vec<PathBuf>, OutputError> {
     let write = |name: &str, bytes: &[u8]| -> Result<(), OutputError> {
         let path = stage.join(name);
         fs::write(&path, bytes).map_err(io(&path))
@@ -73,7 +80,9 @@ fn stage_and_move(dir: &Path, stage: &Path, res: &StudyResults) -> Result<Vec<Pa
     names.sort();
     let mut done = Vec::new();
     for src in names {
-        let Some(name) = src.file_name() else { continue };
+        let Some(name) = src.file_name() else {
+            continue;
+        };
         let dst = dir.join(name);
         fs::rename(&src, &dst).map_err(io(&dst))?;
         done.push(dst);

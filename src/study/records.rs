@@ -25,7 +25,12 @@ pub fn runs_csv(res: &StudyResults) -> String {
         out.push_str(spec.name);
     }
     out.push('\n');
-    let params: Vec<String> = res.params.entries().iter().map(|(_, v)| v.to_string()).collect();
+    let params: Vec<String> = res
+        .params
+        .entries()
+        .iter()
+        .map(|(_, v)| v.to_string())
+        .collect();
     let params = params.join(",");
     let horizon = res.params.horizon;
     for r in &res.cases {
@@ -53,8 +58,12 @@ pub fn runs_csv(res: &StudyResults) -> String {
 
 /// The JSON document: parameters and grid once, then every run and every (model, set) summary.
 pub fn runs_json(res: &StudyResults) -> Value {
-    let params: serde_json::Map<String, Value> =
-        res.params.entries().into_iter().map(|(k, v)| (k.to_string(), json!(v))).collect();
+    let params: serde_json::Map<String, Value> = res
+        .params
+        .entries()
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), json!(v)))
+        .collect();
     let horizon = res.params.horizon;
     let runs: Vec<Value> = res
         .cases

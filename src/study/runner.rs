@@ -163,7 +163,14 @@ pub fn run_study(cfg: &StudyConfig) -> Result<StudyResults, StudyError> {
         .iter()
         .flat_map(|&(model, set)| {
             let vs = &vs;
-            xs.iter().flat_map(move |&x0| vs.iter().map(move |&xd0| Case { model, set, x0, xd0 }))
+            xs.iter().flat_map(move |&x0| {
+                vs.iter().map(move |&xd0| Case {
+                    model,
+                    set,
+                    x0,
+                    xd0,
+                })
+            })
         })
         .collect();
     let bar = progress_bar(cfg.progress, (cases.len() + combos.len()) as u64);
@@ -197,7 +204,9 @@ pub fn run_study(cfg: &StudyConfig) -> Result<StudyResults, StudyError> {
             let rows = &results[i * per_combo..(i + 1) * per_combo];
             let band = band(model, set, &p);
             let theory_mismatches = if band.exact {
-                rows.iter().filter(|r| r.result.recovered() != band.contains(r.case.x0, r.case.xd0)).count()
+                rows.iter()
+                    .filter(|r| r.result.recovered() != band.contains(r.case.x0, r.case.xd0))
+                    .count()
             } else {
                 0
             };
@@ -212,7 +221,12 @@ pub fn run_study(cfg: &StudyConfig) -> Result<StudyResults, StudyError> {
             }
         })
         .collect();
-    Ok(StudyResults { params: p, grid: cfg.grid, cases: results, combos: summaries })
+    Ok(StudyResults {
+        params: p,
+        grid: cfg.grid,
+        cases: results,
+        combos: summaries,
+    })
 }
 
 fn progress_bar(show: bool, len: u64) -> ProgressBar {
@@ -220,7 +234,9 @@ fn progress_bar(show: bool, len: u64) -> ProgressBar {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::new(len);
-    if let Ok(style) = ProgressStyle::with_template("{spinner} study [{bar:40}] {pos}/{len} runs ({eta} left)") {
+    if let Ok(style) =
+        ProgressStyle::with_template("{spinner} study [{bar:40}] {pos}/{len} runs ({eta} left)")
+    {
         bar.set_style(style.progress_chars("=> "));
     }
     bar

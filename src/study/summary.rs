@@ -36,16 +36,46 @@ impl Decision {
 }
 
 const ESCALATION: [(Decision, StrategySet); 4] = [
-    (Decision::Ankle, StrategySet { ankle: true, hip: false, height: false }),
-    (Decision::Hip, StrategySet { ankle: true, hip: true, height: false }),
-    (Decision::Height, StrategySet { ankle: true, hip: false, height: true }),
-    (Decision::HipHeight, StrategySet { ankle: true, hip: true, height: true }),
+    (
+        Decision::Ankle,
+        StrategySet {
+            ankle: true,
+            hip: false,
+            height: false,
+        },
+    ),
+    (
+        Decision::Hip,
+        StrategySet {
+            ankle: true,
+            hip: true,
+            height: false,
+        },
+    ),
+    (
+        Decision::Height,
+        StrategySet {
+            ankle: true,
+            hip: false,
+            height: true,
+        },
+    ),
+    (
+        Decision::HipHeight,
+        StrategySet {
+            ankle: true,
+            hip: true,
+            height: true,
+        },
+    ),
 ];
 
 /// `(x0, xdot0, decision)` per grid point of `model`, or `None` if the ankle set was not run.
 pub fn decision_map(res: &StudyResults, model: ModelKind) -> Option<Vec<(f64, f64, Decision)>> {
     let rows = |set: StrategySet| {
-        res.cases.iter().filter(move |r| r.case.model == model && r.case.set == set)
+        res.cases
+            .iter()
+            .filter(move |r| r.case.model == model && r.case.set == set)
     };
     let ankle: Vec<_> = rows(StrategySet::ANKLE).collect();
     if ankle.is_empty() {
@@ -63,7 +93,10 @@ pub fn decision_map(res: &StudyResults, model: ModelKind) -> Option<Vec<(f64, f6
             .iter()
             .enumerate()
             .map(|(i, r)| {
-                let d = ran.iter().find(|(_, ok)| ok[i]).map_or(Decision::Step, |(d, _)| *d);
+                let d = ran
+                    .iter()
+                    .find(|(_, ok)| ok[i])
+                    .map_or(Decision::Step, |(d, _)| *d);
                 (r.case.x0, r.case.xd0, d)
             })
             .collect(),
@@ -76,18 +109,25 @@ fn paper_comparison(s: &mut String, res: &StudyResults, models: &[ModelKind]) {
     let best = |m: ModelKind| {
         let combos = res.combos.iter().filter(move |c| c.model == m);
         let count = combos.clone().map(|c| c.recovered).max().unwrap_or(0);
-        let v = combos.filter_map(|c| c.bisection.estimate()).fold(0.0, f64::max);
+        let v = combos
+            .filter_map(|c| c.bisection.estimate())
+            .fold(0.0, f64::max);
         (count, v)
     };
     if models.len() < 2 {
         return;
     }
-    let mut by_v: Vec<(ModelKind, usize, f64)> = models.iter().map(|&m| (m, best(m).0, best(m).1)).collect();
+    let mut by_v: Vec<(ModelKind, usize, f64)> =
+        models.iter().map(|&m| (m, best(m).0, best(m).1)).collect();
     by_v.sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.cmp(&b.0)));
     let _ = writeln!(s, "\n## Against the paper's conclusion\n");
     let _ = writeln!(s, "Models ranked by the largest recoverable velocity at x0 = 0 with every strategy they have:\n");
     for (i, (m, count, v)) in by_v.iter().enumerate() {
-        let _ = writeln!(s, "{}. {m}: {v:.4} m/s, {count} recovered grid points", i + 1);
+        let _ = writeln!(
+            s,
+            "{}. {m}: {v:.4} m/s, {count} recovered grid points",
+            i + 1
+        );
     }
     let top_count = by_v.iter().map(|b| b.1).max().unwrap_or(0);
     let elippfm = by_v.iter().position(|b| b.0 == ModelKind::Elippfm);
@@ -146,13 +186,23 @@ pub fn summary_md(res: &StudyResults, figures: &[String]) -> String {
             c.bisection.theory,
             diff.map_or_else(|| "-".into(), |d| format!("{d:+.4}")),
             if c.band.exact { "exact" } else { "approx." },
-            if c.band.exact { c.theory_mismatches.to_string() } else { "-".into() },
+            if c.band.exact {
+                c.theory_mismatches.to_string()
+            } else {
+                "-".into()
+            },
         );
     }
     let mut models: Vec<ModelKind> = res.combos.iter().map(|c| c.model).collect();
     models.dedup();
-    let _ = writeln!(s, "\n## Decision maps (grid points by the least strategy set that recovers)\n");
-    let _ = writeln!(s, "| model | ankle | + hip | + height | + hip + height | step needed |");
+    let _ = writeln!(
+        s,
+        "\n## Decision maps (grid points by the least strategy set that recovers)\n"
+    );
+    let _ = writeln!(
+        s,
+        "| model | ankle | + hip | + height | + hip + height | step needed |"
+    );
     let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|");
     for &m in &models {
         if let Some(cells) = decision_map(res, m) {
@@ -170,19 +220,33 @@ pub fn summary_md(res: &StudyResults, figures: &[String]) -> String {
     }
     paper_comparison(&mut s, res, &models);
     let _ = writeln!(s, "\n## Model constants\n");
-    let _ = writeln!(s, "| model | omega free (1/s) | omega hip locked (1/s) | mass (kg) |");
+    let _ = writeln!(
+        s,
+        "| model | omega free (1/s) | omega hip locked (1/s) | mass (kg) |"
+    );
     let _ = writeln!(s, "|---|---:|---:|---:|");
     for &m in &models {
         if let Ok(model) = Model::new(m, p) {
             let l = model.lipm();
-            let _ = writeln!(s, "| {m} | {:.4} | {:.4} | {:.3} |", l.omega, l.omega_locked, l.mass);
+            let _ = writeln!(
+                s,
+                "| {m} | {:.4} | {:.4} | {:.3} |",
+                l.omega, l.omega_locked, l.mass
+            );
         }
     }
     let _ = writeln!(s, "\n## Parameters used\n");
     let _ = writeln!(s, "| parameter | value | unit | meaning |");
     let _ = writeln!(s, "|---|---:|---|---|");
     for spec in PARAMS {
-        let _ = writeln!(s, "| `{}` | {} | {} | {} |", spec.name, spec.get(p), spec.unit, spec.description);
+        let _ = writeln!(
+            s,
+            "| `{}` | {} | {} | {} |",
+            spec.name,
+            spec.get(p),
+            spec.unit,
+            spec.description
+        );
     }
     let _ = writeln!(s, "\n## Figures\n");
     for f in figures {

@@ -62,5 +62,11 @@ pub fn band(kind: ModelKind, set: StrategySet, p: &Params) -> Band {
         0.0
     };
     let exact = kind != ModelKind::Ip && !set.height && !(set.hip && kind == ModelKind::Elippfm);
-    Band { omega, lo: lo - widening, hi: hi + widening, exact, widening }
+    Band {
+        omega,
+        lo: lo - widening,
+        hi: hi + widening,
+        exact,
+        widening,
+    }
 }
