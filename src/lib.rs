@@ -7,9 +7,11 @@
 //!
 //! Data flow: [`params::Params`] -> [`model::Model`] -> [`run::Simulator`] (RK4 +
 //! [`strategy::balance`] + recovery monitor) -> [`run::Observer`]s and [`study`] outputs.
-//! No FFI lives here; the FMI boundary is the `ipm-fmu` crate.
+//! The FMI export boundary is the `ipm-fmu` crate; the only FFI here is the co-simulation
+//! master's FMU importer ([`cosim::importer`]).
 
 pub mod capture;
+pub mod cosim;
 pub mod fmu_package;
 pub mod integrate;
 pub mod model;

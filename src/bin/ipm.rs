@@ -47,6 +47,14 @@ enum Command {
         #[arg(long, default_value = "out/fmu")]
         out: PathBuf,
     },
+    /// Run a co-simulation of FMUs connected by a connection file (see `ipm::cosim::connections`).
+    Cosim {
+        /// The connection file.
+        system: PathBuf,
+        /// Result CSV.
+        #[arg(long, default_value = "out/cosim/results.csv")]
+        out: PathBuf,
+    },
     /// List every parameter with its default, range and meaning.
     Params,
 }
@@ -198,6 +206,22 @@ fn run_fmu(out: &Path) -> CliResult {
     Ok(())
 }
 
+fn run_cosim(system: &Path, out: &Path) -> CliResult {
+    let spec = ipm::cosim::SystemSpec::read(system)?;
+    let work = out.with_extension("fmus");
+    let res = ipm::cosim::run_system(&spec, out, &work)?;
+    println!(
+        "cosim: {} steps to t = {} s, {} columns in {}{}",
+        res.steps,
+        res.end_time,
+        res.columns.len(),
+        res.csv.display(),
+        res.stopped_by
+            .map_or(String::new(), |s| format!(" (stopped by {s})"))
+    );
+    Ok(())
+}
+
 fn list_params() -> CliResult {
     println!(
         "{:28} {:>10} {:8} {:>22}  meaning",
@@ -240,6 +264,7 @@ fn main() -> ExitCode {
         }
         Command::Study { out, study } => run_study(out, study),
         Command::Fmu { out } => run_fmu(out),
+        Command::Cosim { system, out } => run_cosim(system, out),
         Command::Params => list_params(),
     };
     match result {

@@ -1,0 +1,14 @@
+//! Co-simulation master: loads FMI 2.0 Co-Simulation .fmu files, connects outputs to inputs by
+//! name from a connection file, and steps them with a fixed communication step.
+//!
+//! [`importer`] is the only place in `src/` with `unsafe`: it loads an FMU's shared library and
+//! calls its C functions. [`description`] reads modelDescription.xml, [`connections`] parses the
+//! connection file, [`master`] runs the system and writes CSV.
+
+pub mod connections;
+pub mod description;
+pub mod importer;
+pub mod master;
+
+pub use connections::{Connection, ConnectionError, SystemSpec};
+pub use master::{run_system, CosimError, CosimResult};
