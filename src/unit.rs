@@ -6,6 +6,8 @@
 //! a running [`Simulator`] through the same table. The vocabulary (causality, variability,
 //! initial) is FMI 2.0's, but nothing here calls or knows the FMI C API.
 
+use std::sync::Arc;
+
 use crate::model::{BalanceModel, Input, ModelKind};
 use crate::params::{ParamError, Params, PARAMS};
 use crate::run::{Control, InputError, Outcome, SetupError, Simulator};
@@ -147,6 +149,8 @@ pub struct Variable {
     pub min: Option<f64>,
     /// Upper bound, where meaningful.
     pub max: Option<f64>,
+    /// Scale used by tools for relative tolerances, where meaningful.
+    pub nominal: Option<f64>,
     /// What it is bound to.
     pub binding: Binding,
     /// Inputs an output depends on directly (value references of Real inputs).
@@ -156,7 +160,24 @@ pub struct Variable {
 /// The default strategy of a model's unit: every actuator it has.
 pub fn default_strategy(kind: ModelKind) -> StrategySet {
     let caps = kind.capabilities();
-    StrategySet { ankle: true, hip: caps.flywheel, height: caps.height }
+    StrategySet {
+        ankle: true,
+        hip: caps.flywheel,
+        height: caps.height,
+    }
+}
+
+/// The default initial COM velocity of a model's unit, m/s: a push its default strategy
+/// recovers from within the default experiment's 5 s. With the ankle alone the capture point
+/// `xd0/omega` must stay inside the 5 cm front half of the foot (0.15 m/s gives about 3.4 cm,
+/// recovered in about 1.2 s); for the flywheel models 0.24 m/s puts it beyond the foot, a push
+/// only the hip strategy recovers from (in about 3.5 s).
+pub fn default_xd0(kind: ModelKind) -> f64 {
+    if kind.capabilities().flywheel {
+        0.24
+    } else {
+        0.15
+    }
 }
 
 /// First value reference of the inputs (parameters take 0..PARAMS.len()+2).
@@ -165,6 +186,16 @@ const VR_INPUTS: u32 = 100;
 const VR_OUTPUTS: u32 = 200;
 /// First value reference of the state outputs.
 const VR_STATES: u32 = 300;
+
+/// One output row of the table: name, field, unit, description, direct inputs, present.
+type OutputRow = (
+    &'static str,
+    OutputField,
+    &'static str,
+    &'static str,
+    Vec<u32>,
+    bool,
+);
 
 /// The variable table of a balance-model unit. Value references: parameters 0.., initial
 /// conditions after them, inputs 100.., outputs 200.., states 300..; Boolean and String
@@ -185,6 +216,7 @@ pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
             description: spec.description.to_string(),
             min: Some(spec.min),
             max: Some(spec.max),
+            nominal: (spec.default > 0.0).then_some(spec.default),
             binding: Binding::Param(i),
             depends_on: Vec::new(),
         });
@@ -201,11 +233,26 @@ pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
         description: description.to_string(),
         min: Some(-0.5),
         max: Some(0.5),
+        nominal: None,
         binding,
         depends_on: Vec::new(),
     };
-    v.push(init("init.x0", n, 0.0, "m", "initial COM position, stance-ankle frame", Binding::X0));
-    v.push(init("init.xd0", n + 1, 0.3, "m/s", "initial COM velocity (a push already applied)", Binding::Xd0));
+    v.push(init(
+        "init.x0",
+        n,
+        0.0,
+        "m",
+        "initial COM position, stance-ankle frame",
+        Binding::X0,
+    ));
+    v.push(init(
+        "init.xd0",
+        n + 1,
+        default_xd0(kind),
+        "m/s",
+        "initial COM velocity (a push already applied)",
+        Binding::Xd0,
+    ));
     v.push(Variable {
         name: "strategy".into(),
         vr: 0,
@@ -221,6 +268,7 @@ pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
         description: "built-in recovery controller: none, ankle, hip, height or a + combination the model supports; external: the inputs drive the model".into(),
         min: None,
         max: None,
+        nominal: None,
         binding: Binding::Strategy,
         depends_on: Vec::new(),
     });
@@ -232,17 +280,43 @@ pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
         initial: Initial::Exact,
         start: Start::Boolean(Some(false)),
         unit: "",
-        description: "true: a fall ends the simulation (doStep returns fmi2Discard, terminated)".into(),
+        description: "true: a fall ends the simulation (doStep returns fmi2Discard, terminated)"
+            .into(),
         min: None,
         max: None,
+        nominal: None,
         binding: Binding::StopOnFall,
         depends_on: Vec::new(),
     });
     let inputs: [(&str, InputField, &str, &str, bool); 4] = [
-        ("input.cop", InputField::Cop, "m", "CoP in the stance-ankle frame (strategy external), saturated to the foot", true),
-        ("input.tau_w", InputField::TauW, "N.m", "flywheel/hip torque (strategy external), saturated to +-tau_max", caps.flywheel),
-        ("input.zdd", InputField::Zdd, "m/s2", "vertical COM acceleration (strategy external), saturated to +-zdd_max", caps.height),
-        ("input.push", InputField::Push, "N", "external horizontal push on the COM, forward positive (every strategy)", true),
+        (
+            "input.cop",
+            InputField::Cop,
+            "m",
+            "CoP in the stance-ankle frame (strategy external), saturated to the foot",
+            true,
+        ),
+        (
+            "input.tau_w",
+            InputField::TauW,
+            "N.m",
+            "flywheel/hip torque (strategy external), saturated to +-tau_max",
+            caps.flywheel,
+        ),
+        (
+            "input.zdd",
+            InputField::Zdd,
+            "m/s2",
+            "vertical COM acceleration (strategy external), saturated to +-zdd_max",
+            caps.height,
+        ),
+        (
+            "input.push",
+            InputField::Push,
+            "N",
+            "external horizontal push on the COM, forward positive (every strategy)",
+            true,
+        ),
     ];
     let mut input_vrs = Vec::new();
     for (i, (name, field, unit, description, used)) in inputs.into_iter().enumerate() {
@@ -262,27 +336,110 @@ pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
             description: description.into(),
             min: None,
             max: None,
+            nominal: None,
             binding: Binding::In(field),
             depends_on: Vec::new(),
         });
     }
     let vr_of = |f: InputField| input_vrs.iter().find(|(g, _)| *g == f).map(|(_, vr)| *vr);
     // Direct feedthrough only in external mode; declared so masters can order their calls.
-    let through = |fields: &[InputField]| fields.iter().filter_map(|f| vr_of(*f)).collect::<Vec<u32>>();
+    let through = |fields: &[InputField]| {
+        fields
+            .iter()
+            .filter_map(|f| vr_of(*f))
+            .collect::<Vec<u32>>()
+    };
     let cop_tau = through(&[InputField::Cop, InputField::TauW, InputField::Zdd]);
-    let outputs: Vec<(&str, OutputField, &str, &str, Vec<u32>, bool)> = vec![
-        ("com.x", OutputField::X, "m", "COM horizontal position (main mass for TMIPM/MMIPM)", vec![], true),
-        ("com.xd", OutputField::Xd, "m/s", "COM horizontal velocity", vec![], true),
+    let outputs: Vec<OutputRow> = vec![
+        (
+            "com.x",
+            OutputField::X,
+            "m",
+            "COM horizontal position (main mass for TMIPM/MMIPM)",
+            vec![],
+            true,
+        ),
+        (
+            "com.xd",
+            OutputField::Xd,
+            "m/s",
+            "COM horizontal velocity",
+            vec![],
+            true,
+        ),
         ("com.z", OutputField::Z, "m", "COM height", vec![], true),
-        ("com.zd", OutputField::Zd, "m/s", "COM vertical velocity", vec![], true),
-        ("zmp", OutputField::Zmp, "m", "ZMP (equal to the CoP applied)", through(&[InputField::Cop]), true),
-        ("cp", OutputField::Cp, "m", "capture point (DCM) x + xdot/omega", vec![], true),
-        ("cmp", OutputField::Cmp, "m", "centroidal moment pivot p + tau_w/(m g)", cop_tau.clone(), true),
-        ("flywheel.theta", OutputField::ThetaW, "rad", "flywheel angle", vec![], caps.flywheel),
-        ("flywheel.theta_d", OutputField::ThetaWDot, "rad/s", "flywheel rate", vec![], caps.flywheel),
-        ("applied.cop", OutputField::AppliedCop, "m", "CoP applied (controller or saturated input)", through(&[InputField::Cop]), true),
-        ("applied.tau_w", OutputField::AppliedTau, "N.m", "flywheel torque applied", through(&[InputField::TauW]), caps.flywheel),
-        ("applied.zdd", OutputField::AppliedZdd, "m/s2", "vertical acceleration applied", through(&[InputField::Zdd]), caps.height),
+        (
+            "com.zd",
+            OutputField::Zd,
+            "m/s",
+            "COM vertical velocity",
+            vec![],
+            true,
+        ),
+        (
+            "zmp",
+            OutputField::Zmp,
+            "m",
+            "ZMP (equal to the CoP applied)",
+            through(&[InputField::Cop]),
+            true,
+        ),
+        (
+            "cp",
+            OutputField::Cp,
+            "m",
+            "capture point (DCM) x + xdot/omega",
+            vec![],
+            true,
+        ),
+        (
+            "cmp",
+            OutputField::Cmp,
+            "m",
+            "centroidal moment pivot p + tau_w/(m g)",
+            cop_tau.clone(),
+            true,
+        ),
+        (
+            "flywheel.theta",
+            OutputField::ThetaW,
+            "rad",
+            "flywheel angle",
+            vec![],
+            caps.flywheel,
+        ),
+        (
+            "flywheel.theta_d",
+            OutputField::ThetaWDot,
+            "rad/s",
+            "flywheel rate",
+            vec![],
+            caps.flywheel,
+        ),
+        (
+            "applied.cop",
+            OutputField::AppliedCop,
+            "m",
+            "CoP applied (controller or saturated input)",
+            through(&[InputField::Cop]),
+            true,
+        ),
+        (
+            "applied.tau_w",
+            OutputField::AppliedTau,
+            "N.m",
+            "flywheel torque applied",
+            through(&[InputField::TauW]),
+            caps.flywheel,
+        ),
+        (
+            "applied.zdd",
+            OutputField::AppliedZdd,
+            "m/s2",
+            "vertical acceleration applied",
+            through(&[InputField::Zdd]),
+            caps.height,
+        ),
     ];
     for (i, (name, field, unit, description, deps, used)) in outputs.into_iter().enumerate() {
         if !used {
@@ -299,13 +456,22 @@ pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
             description: description.into(),
             min: None,
             max: None,
+            nominal: None,
             binding: Binding::Out(field),
             depends_on: deps,
         });
     }
     for (i, (name, field, description)) in [
-        ("recovered", OutputField::Recovered, "the robot is in static balance now (see the recovery criterion)"),
-        ("fallen", OutputField::Fallen, "the robot has fallen (latched)"),
+        (
+            "recovered",
+            OutputField::Recovered,
+            "the robot is in static balance now (see the recovery criterion)",
+        ),
+        (
+            "fallen",
+            OutputField::Fallen,
+            "the robot has fallen (latched)",
+        ),
     ]
     .into_iter()
     .enumerate()
@@ -321,6 +487,7 @@ pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
             description: description.into(),
             min: None,
             max: None,
+            nominal: None,
             binding: Binding::Out(field),
             depends_on: Vec::new(),
         });
@@ -338,6 +505,7 @@ pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
             description: s.description.to_string(),
             min: None,
             max: None,
+            nominal: None,
             binding: Binding::State(i),
             depends_on: Vec::new(),
         });
@@ -377,17 +545,24 @@ pub enum UnitError {
     #[error(transparent)]
     Setup(#[from] SetupError),
     /// A bad initial condition.
-    #[error("initial condition `{name}` = {value} is not a finite number")]
+    #[error("initial condition `{name}` = {value} is invalid: must be a finite number in [{min}, {max}]")]
     Initial {
         /// Name.
         name: &'static str,
         /// Value.
         value: f64,
+        /// Lowest value allowed.
+        min: f64,
+        /// Highest value allowed.
+        max: f64,
     },
 }
 
 /// A balance-model unit: configuration plus, after initialisation, the running simulator.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// The variable table is shared (`Arc`), so cloning a unit, or `clone_from` into an existing one
+/// as FMU state snapshots do, copies only the configuration and the simulator.
+#[derive(Debug, PartialEq)]
 pub struct ModelUnit {
     /// Which model.
     pub kind: ModelKind,
@@ -405,7 +580,38 @@ pub struct ModelUnit {
     pub input: Input,
     /// The simulator, once initialised.
     pub sim: Option<Simulator>,
-    variables: Vec<Variable>,
+    variables: Arc<[Variable]>,
+}
+
+impl Clone for ModelUnit {
+    fn clone(&self) -> Self {
+        Self {
+            kind: self.kind,
+            params: self.params,
+            x0: self.x0,
+            xd0: self.xd0,
+            strategy: self.strategy.clone(),
+            stop_on_fall: self.stop_on_fall,
+            input: self.input,
+            sim: self.sim,
+            variables: Arc::clone(&self.variables),
+        }
+    }
+
+    /// Field by field, reusing the strategy text's buffer: no allocation once it is large enough.
+    fn clone_from(&mut self, source: &Self) {
+        self.kind = source.kind;
+        self.params = source.params;
+        self.x0 = source.x0;
+        self.xd0 = source.xd0;
+        self.strategy.clone_from(&source.strategy);
+        self.stop_on_fall = source.stop_on_fall;
+        self.input = source.input;
+        self.sim = source.sim;
+        if !Arc::ptr_eq(&self.variables, &source.variables) {
+            self.variables = Arc::clone(&source.variables);
+        }
+    }
 }
 
 /// Parses a strategy text into a control mode for `kind`.
@@ -413,15 +619,26 @@ pub fn parse_control(kind: ModelKind, text: &str) -> Result<Control, UnitError> 
     if text.trim().eq_ignore_ascii_case("external") {
         return Ok(Control::External);
     }
-    let set: StrategySet = text.parse().map_err(|e: crate::strategy::StrategyError| UnitError::Strategy(e.to_string()))?;
-    set.check(kind).map_err(|e| UnitError::Strategy(e.to_string()))?;
+    let set: StrategySet = text
+        .parse()
+        .map_err(|e: crate::strategy::StrategyError| UnitError::Strategy(e.to_string()))?;
+    set.check(kind)
+        .map_err(|e| UnitError::Strategy(e.to_string()))?;
     Ok(Control::Strategy(set))
 }
 
 impl ModelUnit {
     /// A unit with every start value of its table.
     pub fn new(kind: ModelKind) -> Self {
-        let variables = model_variables(kind);
+        let variables: Arc<[Variable]> = model_variables(kind).into();
+        let real_start = |b: Binding| {
+            variables
+                .iter()
+                .find_map(|v| match (&v.start, v.binding == b) {
+                    (Start::Real(Some(x)), true) => Some(*x),
+                    _ => None,
+                })
+        };
         let strategy = variables
             .iter()
             .find_map(|v| match (&v.binding, &v.start) {
@@ -432,8 +649,8 @@ impl ModelUnit {
         Self {
             kind,
             params: Params::default(),
-            x0: 0.0,
-            xd0: 0.3,
+            x0: real_start(Binding::X0).unwrap_or(0.0),
+            xd0: real_start(Binding::Xd0).unwrap_or_else(|| default_xd0(kind)),
             strategy,
             stop_on_fall: false,
             input: Input::default(),
@@ -469,10 +686,44 @@ impl ModelUnit {
 
     /// Reads a Real variable.
     pub fn get_real(&self, vr: u32) -> Result<f64, UnitError> {
-        let var = self.find(vr, true, false).ok_or(UnitError::UnknownVr { kind: "Real", vr })?;
+        self.get_real_cached(vr, &mut None)
+    }
+
+    /// Reads several Real variables into `out` (same length as `vrs`, any order, duplicates
+    /// allowed), evaluating the controller and outputs at most once for the whole batch.
+    /// On an unknown reference the values before it are written and the error names it.
+    pub fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), UnitError> {
+        let mut cache = None;
+        for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            *slot = self.get_real_cached(*vr, &mut cache)?;
+        }
+        Ok(())
+    }
+
+    /// The applied input and the outputs now (zero before initialisation).
+    fn now(&self) -> (Input, crate::model::Outputs) {
+        match &self.sim {
+            Some(s) => {
+                let applied = s.input_now();
+                (applied, s.model.outputs(&s.state, &applied))
+            }
+            None => Default::default(),
+        }
+    }
+
+    fn get_real_cached(
+        &self,
+        vr: u32,
+        cache: &mut Option<(Input, crate::model::Outputs)>,
+    ) -> Result<f64, UnitError> {
+        let var = self
+            .find(vr, true, false)
+            .ok_or(UnitError::UnknownVr { kind: "Real", vr })?;
         let sim = self.sim.as_ref();
-        let applied = sim.map(|s| s.input_now()).unwrap_or_default();
-        let out = sim.map(|s| s.outputs()).unwrap_or_default();
+        let (applied, out) = match var.binding {
+            Binding::Out(_) => *cache.get_or_insert_with(|| self.now()),
+            _ => Default::default(),
+        };
         Ok(match var.binding {
             Binding::Param(i) => PARAMS[i].get(&self.params),
             Binding::X0 => self.x0,
@@ -505,7 +756,10 @@ impl ModelUnit {
 
     /// Reads a Boolean variable.
     pub fn get_boolean(&self, vr: u32) -> Result<bool, UnitError> {
-        let var = self.find(vr, false, true).ok_or(UnitError::UnknownVr { kind: "Boolean", vr })?;
+        let var = self.find(vr, false, true).ok_or(UnitError::UnknownVr {
+            kind: "Boolean",
+            vr,
+        })?;
         let m = self.sim.as_ref().map(|s| s.monitor);
         Ok(match var.binding {
             Binding::StopOnFall => self.stop_on_fall,
@@ -517,7 +771,9 @@ impl ModelUnit {
 
     /// Reads a String variable.
     pub fn get_string(&self, vr: u32) -> Result<&str, UnitError> {
-        let var = self.find(vr, false, false).ok_or(UnitError::UnknownVr { kind: "String", vr })?;
+        let var = self
+            .find(vr, false, false)
+            .ok_or(UnitError::UnknownVr { kind: "String", vr })?;
         match var.binding {
             Binding::Strategy => Ok(&self.strategy),
             _ => Err(UnitError::UnknownVr { kind: "String", vr }),
@@ -535,14 +791,21 @@ impl ModelUnit {
         } else {
             Err(UnitError::NotSettable {
                 name: var.name.clone(),
-                when: if var.causality == Causality::Output { "(it is an output)" } else { "after initialisation (it is fixed)" },
+                when: if var.causality == Causality::Output {
+                    "(it is an output)"
+                } else {
+                    "after initialisation (it is fixed)"
+                },
             })
         }
     }
 
     /// Writes a Real variable; `initialized` says whether initialisation has ended.
     pub fn set_real(&mut self, vr: u32, value: f64, initialized: bool) -> Result<(), UnitError> {
-        let var = self.find(vr, true, false).ok_or(UnitError::UnknownVr { kind: "Real", vr })?.clone();
+        let var = self
+            .find(vr, true, false)
+            .ok_or(UnitError::UnknownVr { kind: "Real", vr })?
+            .clone();
         self.check_settable(&var, initialized)?;
         match var.binding {
             Binding::Param(i) => {
@@ -550,9 +813,20 @@ impl ModelUnit {
                 self.params.set(PARAMS[i].name, value)?;
             }
             Binding::X0 | Binding::Xd0 => {
-                let name = if var.binding == Binding::X0 { "init.x0" } else { "init.xd0" };
-                if !value.is_finite() {
-                    return Err(UnitError::Initial { name, value });
+                let name = if var.binding == Binding::X0 {
+                    "init.x0"
+                } else {
+                    "init.xd0"
+                };
+                let in_range =
+                    var.min.is_none_or(|lo| value >= lo) && var.max.is_none_or(|hi| value <= hi);
+                if !value.is_finite() || !in_range {
+                    return Err(UnitError::Initial {
+                        name,
+                        value,
+                        min: var.min.unwrap_or(f64::NEG_INFINITY),
+                        max: var.max.unwrap_or(f64::INFINITY),
+                    });
                 }
                 if var.binding == Binding::X0 {
                     self.x0 = value;
@@ -569,7 +843,11 @@ impl ModelUnit {
                     InputField::Push => u.push = value,
                 }
                 if !value.is_finite() {
-                    return Err(InputError { name: var_static_name(f), value }.into());
+                    return Err(InputError {
+                        name: var_static_name(f),
+                        value,
+                    }
+                    .into());
                 }
                 self.input = u;
                 if let Some(sim) = self.sim.as_mut() {
@@ -582,19 +860,38 @@ impl ModelUnit {
     }
 
     /// Writes a Boolean variable.
-    pub fn set_boolean(&mut self, vr: u32, value: bool, initialized: bool) -> Result<(), UnitError> {
-        let var = self.find(vr, false, true).ok_or(UnitError::UnknownVr { kind: "Boolean", vr })?.clone();
+    pub fn set_boolean(
+        &mut self,
+        vr: u32,
+        value: bool,
+        initialized: bool,
+    ) -> Result<(), UnitError> {
+        let var = self
+            .find(vr, false, true)
+            .ok_or(UnitError::UnknownVr {
+                kind: "Boolean",
+                vr,
+            })?
+            .clone();
         self.check_settable(&var, initialized)?;
         match var.binding {
             Binding::StopOnFall => self.stop_on_fall = value,
-            _ => return Err(UnitError::UnknownVr { kind: "Boolean", vr }),
+            _ => {
+                return Err(UnitError::UnknownVr {
+                    kind: "Boolean",
+                    vr,
+                })
+            }
         }
         Ok(())
     }
 
     /// Writes a String variable (the strategy is checked against the model here).
     pub fn set_string(&mut self, vr: u32, value: &str, initialized: bool) -> Result<(), UnitError> {
-        let var = self.find(vr, false, false).ok_or(UnitError::UnknownVr { kind: "String", vr })?.clone();
+        let var = self
+            .find(vr, false, false)
+            .ok_or(UnitError::UnknownVr { kind: "String", vr })?
+            .clone();
         self.check_settable(&var, initialized)?;
         match var.binding {
             Binding::Strategy => {
@@ -608,7 +905,9 @@ impl ModelUnit {
 
     /// Whether the run has fallen.
     pub fn fallen(&self) -> bool {
-        self.sim.as_ref().is_some_and(|s| matches!(s.monitor.outcome, Outcome::Fallen { .. }))
+        self.sim
+            .as_ref()
+            .is_some_and(|s| matches!(s.monitor.outcome, Outcome::Fallen { .. }))
     }
 }
 
@@ -635,7 +934,16 @@ mod tests {
             assert_eq!(names.len(), vars.len(), "{kind}");
             let mut vrs: Vec<(u8, u32)> = vars
                 .iter()
-                .map(|v| (match v.start { Start::Real(_) => 0, Start::Boolean(_) => 1, Start::String(_) => 2 }, v.vr))
+                .map(|v| {
+                    (
+                        match v.start {
+                            Start::Real(_) => 0,
+                            Start::Boolean(_) => 1,
+                            Start::String(_) => 2,
+                        },
+                        v.vr,
+                    )
+                })
                 .collect();
             vrs.sort();
             vrs.dedup();
@@ -646,11 +954,21 @@ mod tests {
     #[test]
     fn unit_rejects_bad_writes_by_name() {
         let mut u = ModelUnit::new(ModelKind::Lipm);
-        assert!(u.set_real(0, -1.0, false).unwrap_err().to_string().contains("robot.m_c"));
-        assert!(matches!(u.set_real(9999, 1.0, false), Err(UnitError::UnknownVr { .. })));
+        assert!(u
+            .set_real(0, -1.0, false)
+            .unwrap_err()
+            .to_string()
+            .contains("robot.m_c"));
+        assert!(matches!(
+            u.set_real(9999, 1.0, false),
+            Err(UnitError::UnknownVr { .. })
+        ));
         assert!(u.set_string(0, "ankle+hip", false).is_err());
         u.initialize(0.0).unwrap();
-        assert!(matches!(u.set_real(0, 8.0, true), Err(UnitError::NotSettable { .. })));
+        assert!(matches!(
+            u.set_real(0, 8.0, true),
+            Err(UnitError::NotSettable { .. })
+        ));
         assert!(u.set_real(103, f64::NAN, true).is_err());
         u.set_real(103, 5.0, true).unwrap();
         assert!(u.get_real(200).unwrap().is_finite());

@@ -1,1 +1,28 @@
-pub fn placeholder() {}
+//! # ipm-fmu: FMI 2.0 Co-Simulation FMUs of the six balance models
+//!
+//! One shared library serves all six models: each `.fmu` carries a copy of it named after its
+//! model identifier, and `fmi2Instantiate` picks the model by the GUID the importer passes (the
+//! GUIDs are hashes of the generated model descriptions, see [`ipm::fmu_package`]).
+//!
+//! Layers, outermost first:
+//! - [`exports`]: the 34 C functions; argument conversion only, every `unsafe` with its reason;
+//! - `boundary`: panic guard, state-machine check, failure logging, defensive array reads;
+//! - `instance`: one FMU instance in safe Rust (time, stepping, values, FMU states);
+//! - `machine`, `logger`, `snapshot`, `wire`, `resource`: the state chart, the importer's
+//!   logger, FMU states and their byte format, the resource URI.
+//!
+//! The models, controller and integrator are the `ipm` crate's, stepped exactly as the study
+//! steps them, so an FMU run and a direct `ipm::run::Simulator` run agree bit for bit. There is
+//! no global mutable state.
+
+#![warn(unsafe_op_in_unsafe_fn)]
+
+mod boundary;
+pub mod exports;
+mod instance;
+mod logger;
+mod machine;
+mod resource;
+mod snapshot;
+pub mod types;
+mod wire;

@@ -1,2 +1,116 @@
 //! FMU packaging: modelDescription.xml from the variable tables, GUIDs, and the .fmu archives.
-//! (Being written; see issue 3.)
+//!
+//! Pure Rust and no FFI: [`model_description`] renders the XML of a model from
+//! [`crate::unit::model_variables`], [`guid`] hashes it, and [`package_all`] zips the XML with
+//! one shared library (the `ipm-fmu` cdylib, which serves all six models and dispatches on the
+//! GUID) renamed to each model identifier. [`build_and_package`] first builds that library with
+//! cargo. Files are written atomically; nothing here loads the library.
+
+mod archive;
+mod cargo_build;
+mod description;
+mod guid;
+pub mod units;
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use crate::model::ModelKind;
+
+pub use archive::platform;
+pub use cargo_build::build_library;
+pub use description::{
+    DEFAULT_START_TIME, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, GENERATION_DATE_AND_TIME,
+    LOG_CATEGORIES,
+};
+pub use guid::{guid, model_for_guid, GUID_PLACEHOLDER};
+
+/// Why packaging failed; each variant names the file or the step at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum PackageError {
+    /// Reading or writing a file failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// Writing the zip failed.
+    #[error("writing the FMU archive: {0}")]
+    Zip(String),
+    /// Building the library with cargo failed.
+    #[error("building the FMU binary: {0}")]
+    Cargo(String),
+    /// No FMI 2.0 platform folder is defined for this platform.
+    #[error("no FMI 2.0 binary folder for {os}/{arch}")]
+    UnsupportedPlatform {
+        /// Operating system.
+        os: &'static str,
+        /// Architecture.
+        arch: &'static str,
+    },
+}
+
+/// The modelDescription.xml of a model's FMU, with its [`guid`].
+pub fn model_description(kind: ModelKind) -> String {
+    description::render(kind, &guid(kind))
+}
+
+/// The file name of a model's FMU: `<modelIdentifier>.fmu`.
+pub fn fmu_file_name(kind: ModelKind) -> String {
+    format!("{}.fmu", kind.display_name())
+}
+
+/// Writes `out_dir/<Model>.fmu` for one model: its description plus `library` (the built
+/// `ipm-fmu` shared library) as `binaries/<platform>/<Model><suffix>`. Returns the path.
+pub fn package(kind: ModelKind, library: &Path, out_dir: &Path) -> Result<PathBuf, PackageError> {
+    let binary = fs::read(library).map_err(|source| PackageError::Io {
+        path: library.to_path_buf(),
+        source,
+    })?;
+    package_bytes(kind, &binary, out_dir)
+}
+
+fn package_bytes(kind: ModelKind, binary: &[u8], out_dir: &Path) -> Result<PathBuf, PackageError> {
+    let (folder, suffix) = platform()?;
+    let xml = model_description(kind);
+    let path = out_dir.join(fmu_file_name(kind));
+    let entries = [
+        archive::Entry {
+            name: "modelDescription.xml".into(),
+            data: xml.as_bytes(),
+            mode: 0o644,
+        },
+        archive::Entry {
+            name: format!("binaries/{folder}/{}{suffix}", kind.display_name()),
+            data: binary,
+            mode: 0o755,
+        },
+    ];
+    archive::write_atomically(&path, &entries)?;
+    Ok(path)
+}
+
+/// Packages all six models with an already built `library` into `out_dir` (created if missing).
+pub fn package_all(library: &Path, out_dir: &Path) -> Result<Vec<PathBuf>, PackageError> {
+    fs::create_dir_all(out_dir).map_err(|source| PackageError::Io {
+        path: out_dir.to_path_buf(),
+        source,
+    })?;
+    let binary = fs::read(library).map_err(|source| PackageError::Io {
+        path: library.to_path_buf(),
+        source,
+    })?;
+    ModelKind::ALL
+        .iter()
+        .map(|kind| package_bytes(*kind, &binary, out_dir))
+        .collect()
+}
+
+/// Builds the FMU binary (`cargo build --release -p ipm-fmu`) and writes `out_dir/<Model>.fmu`
+/// for all six models, in [`ModelKind::ALL`] order. Returns the paths written.
+pub fn build_and_package(out_dir: &Path) -> Result<Vec<PathBuf>, PackageError> {
+    let library = build_library()?;
+    package_all(&library, out_dir)
+}

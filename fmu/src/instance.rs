@@ -1,0 +1,716 @@
+//! One FMU instance in safe Rust: identity, logger, the run state and the FMU states it handed
+//! out, with one method per FMI operation. The C boundary ([`crate::exports`]) turns pointers
+//! into slices and checks the life-cycle state before calling these; nothing here sees a raw
+//! pointer except as an opaque number.
+//!
+//! Every instance owns all of its data: there is no global or thread-local state, so instances
+//! of one or several models may live and step in parallel on any threads.
+
+use std::ffi::{c_char, CString};
+use std::path::PathBuf;
+
+use ipm::model::ModelKind;
+use ipm::run::{FallReason, Outcome as RunOutcome};
+use ipm::unit::{Causality, ModelUnit, Start, UnitError};
+
+use crate::logger::{c_text, Category, Level, Logger};
+use crate::machine::Machine;
+use crate::resource::resource_dir;
+use crate::snapshot::{RunState, Snapshots};
+use crate::types::{
+    Fmi2CallbackLogger, Fmi2ComponentEnvironment, Fmi2Type, FMI2_CO_SIMULATION, FMI2_MODEL_EXCHANGE,
+};
+use crate::wire;
+
+/// Marks a live instance (checked on every call, cleared at free).
+pub const INSTANCE_TAG: u64 = u64::from_le_bytes(*b"IPMFMU20");
+
+/// How a call that did not fail ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// `fmi2OK`.
+    Ok,
+    /// `fmi2Discard` (already logged by the operation).
+    Discard,
+}
+
+/// A failed call: the message names what was wrong; the boundary logs it with the function name
+/// and returns `fmi2Error`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure(pub String);
+
+impl From<UnitError> for Failure {
+    fn from(e: UnitError) -> Self {
+        Failure(e.to_string())
+    }
+}
+
+/// Shorthand for a [`Failure`] with a formatted message.
+macro_rules! fail {
+    ($($arg:tt)*) => { Failure(format!($($arg)*)) };
+}
+
+/// The result of an FMI operation.
+pub type Outcome = Result<Status, Failure>;
+
+/// What `fmi2Instantiate` received, as Rust values.
+pub struct InstantiateArgs<'a> {
+    /// `instanceName`.
+    pub name: &'a str,
+    /// `fmuType`.
+    pub fmu_type: Fmi2Type,
+    /// `fmuGUID`.
+    pub guid: &'a str,
+    /// `fmuResourceLocation`, if not NULL.
+    pub resources: Option<&'a str>,
+    /// The logger callback.
+    pub logger: Fmi2CallbackLogger,
+    /// The importer's environment pointer for the logger.
+    pub environment: Fmi2ComponentEnvironment,
+    /// `loggingOn`.
+    pub logging_on: bool,
+}
+
+/// One FMU instance.
+pub struct Instance {
+    /// [`INSTANCE_TAG`] while alive; first, so the boundary can check it cheaply.
+    tag: u64,
+    kind: ModelKind,
+    guid_hash: [u8; 32],
+    logger: Logger,
+    resources: Option<PathBuf>,
+    run: RunState,
+    /// The run right after instantiation, for `fmi2Reset`.
+    pristine: RunState,
+    /// Buffers behind the last `fmi2GetString` results.
+    strings: Vec<CString>,
+    snapshots: Snapshots,
+}
+
+/// Whether `h` is a communication step: positive and finite.
+fn valid_step(h: f64) -> bool {
+    h.is_finite() && h > 0.0
+}
+
+/// The tolerance on the communication point: abs 1e-12 plus rel 1e-9 (FMPy's container uses
+/// the same), so master-side rounding of `t_n = t0 + n h` is accepted and real gaps are not.
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 + 1e-9 * a.abs().max(b.abs())
+}
+
+impl Instance {
+    /// Creates an instance, or says why not (the caller logs it and returns NULL).
+    pub fn new(args: &InstantiateArgs<'_>) -> Result<Box<Instance>, String> {
+        if args.name.is_empty() {
+            return Err("fmi2Instantiate: instanceName is empty".into());
+        }
+        if args.fmu_type != FMI2_CO_SIMULATION {
+            let what = if args.fmu_type == FMI2_MODEL_EXCHANGE {
+                "ModelExchange"
+            } else {
+                "an unknown interface"
+            };
+            return Err(format!(
+                "fmi2Instantiate: fmuType {} ({what}) requested, but this FMU supports Co-Simulation only",
+                args.fmu_type
+            ));
+        }
+        let Some(kind) = ipm::fmu_package::model_for_guid(args.guid) else {
+            return Err(format!(
+                "fmi2Instantiate: GUID \"{}\" matches none of the models of this binary ({}): the modelDescription.xml and the binary come from different builds",
+                args.guid,
+                ModelKind::ALL.map(|k| k.display_name()).join(", ")
+            ));
+        };
+        let logger = Logger::new(args.logger, args.environment, args.name, args.logging_on);
+        let run = RunState::new(ModelUnit::new(kind));
+        let instance = Box::new(Instance {
+            tag: INSTANCE_TAG,
+            kind,
+            guid_hash: wire::guid_hash(args.guid),
+            logger,
+            resources: resource_dir(args.resources),
+            pristine: run.clone(),
+            run,
+            strings: Vec::new(),
+            snapshots: Snapshots::default(),
+        });
+        if instance.logger.wants(Level::Trace) {
+            instance.logger.log(
+                Level::Trace,
+                &format!(
+                    "fmi2Instantiate: {} instance \"{}\", resources {:?}",
+                    kind.display_name(),
+                    args.name,
+                    instance.resources
+                ),
+            );
+        }
+        Ok(instance)
+    }
+
+    /// Whether the tag says this is a live instance.
+    pub fn is_live(&self) -> bool {
+        self.tag == INSTANCE_TAG
+    }
+
+    /// Clears the tag just before the instance is freed.
+    pub fn retire(&mut self) {
+        self.tag = 0;
+    }
+
+    /// The life-cycle state.
+    pub fn machine(&self) -> Machine {
+        self.run.machine
+    }
+
+    /// Moves to the error state after a failed call (Fatal stays Fatal).
+    pub fn enter_error(&mut self) {
+        if self.run.machine != Machine::Fatal {
+            self.run.machine = Machine::Error;
+        }
+    }
+
+    /// Moves to the fatal state after an internal failure.
+    pub fn enter_fatal(&mut self) {
+        self.run.machine = Machine::Fatal;
+    }
+
+    /// Sends a message through the importer's logger if its category is on.
+    pub fn log(&self, level: Level, message: &str) {
+        self.logger.log(level, message);
+    }
+
+    /// Whether a message of `level` would be delivered.
+    pub fn wants(&self, level: Level) -> bool {
+        self.logger.wants(level)
+    }
+
+    /// `fmi2SetDebugLogging`: switches the named categories, or all when none are named.
+    pub fn set_debug_logging(&mut self, on: bool, names: &[&[u8]]) -> Outcome {
+        let mut categories = Vec::with_capacity(names.len());
+        for name in names {
+            let category = Category::from_name(name).ok_or_else(|| {
+                fail!(
+                    "unknown log category \"{}\"; declared: {}",
+                    String::from_utf8_lossy(name),
+                    ipm::fmu_package::LOG_CATEGORIES
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            })?;
+            categories.push(category);
+        }
+        self.logger.set(on, &categories);
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2SetupExperiment`.
+    pub fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Outcome {
+        if !start.is_finite() {
+            return Err(fail!("startTime = {start} is not a finite number"));
+        }
+        if let Some(stop) = stop {
+            if !(stop.is_finite() && stop >= start) {
+                return Err(fail!(
+                    "stopTime = {stop} must be a finite number not before startTime = {start}"
+                ));
+            }
+        }
+        if let Some(tol) = tolerance {
+            if !(tol.is_finite() && tol > 0.0) {
+                return Err(fail!("tolerance = {tol} must be a positive finite number"));
+            }
+        }
+        self.run.start_time = start;
+        self.run.time = start;
+        self.run.stop_time = stop;
+        self.run.tolerance = tolerance;
+        self.run.dirty = true;
+        self.trace(|| {
+            format!(
+                "fmi2SetupExperiment: start {start} s, stop {stop:?} s, tolerance {tolerance:?}"
+            )
+        });
+        Ok(Status::Ok)
+    }
+
+    fn trace(&self, message: impl FnOnce() -> String) {
+        if self.logger.wants(Level::Trace) {
+            self.logger.log(Level::Trace, &message());
+        }
+    }
+
+    /// `fmi2EnterInitializationMode`.
+    pub fn enter_initialization_mode(&mut self) -> Outcome {
+        self.run.machine = Machine::InitializationMode;
+        self.run.dirty = true;
+        self.trace(|| "fmi2EnterInitializationMode".into());
+        Ok(Status::Ok)
+    }
+
+    /// Builds the simulator from the configuration if it changed (initialisation mode).
+    fn refresh_simulator(&mut self) -> Result<(), Failure> {
+        if self.run.dirty || self.run.unit.sim.is_none() {
+            self.run.unit.initialize(self.run.start_time)?;
+            self.run.dirty = false;
+        }
+        Ok(())
+    }
+
+    /// In initialisation mode, outputs are computed from the configuration as it is now.
+    fn prepare_outputs(&mut self, wants_output: bool) -> Result<(), Failure> {
+        if self.run.machine == Machine::InitializationMode && wants_output {
+            self.refresh_simulator()?;
+        }
+        Ok(())
+    }
+
+    /// `fmi2ExitInitializationMode`: builds the simulator, so every output is consistent.
+    pub fn exit_initialization_mode(&mut self) -> Outcome {
+        self.refresh_simulator()?;
+        self.run.machine = Machine::StepComplete;
+        self.run.time = self.run.start_time;
+        self.run.terminated = false;
+        self.trace(|| {
+            format!(
+                "fmi2ExitInitializationMode: {} ready at t = {} s",
+                self.kind, self.run.time
+            )
+        });
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2Terminate`.
+    pub fn terminate(&mut self) -> Outcome {
+        self.run.machine = Machine::Terminated;
+        self.trace(|| format!("fmi2Terminate at t = {} s", self.run.time));
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2Reset`: back to the state right after instantiation.
+    pub fn reset(&mut self) -> Outcome {
+        self.run.clone_from(&self.pristine);
+        self.trace(|| "fmi2Reset: start values restored".into());
+        Ok(Status::Ok)
+    }
+
+    fn is_output(&self, vr: u32, real: bool) -> bool {
+        self.run.unit.variables().iter().any(|v| {
+            v.vr == vr
+                && v.causality == Causality::Output
+                && matches!(
+                    (&v.start, real),
+                    (Start::Real(_), true) | (Start::Boolean(_), false)
+                )
+        })
+    }
+
+    /// `fmi2GetReal`.
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Outcome {
+        if self.run.machine == Machine::InitializationMode {
+            let wants = vrs.iter().any(|vr| self.is_output(*vr, true));
+            self.prepare_outputs(wants)?;
+        }
+        self.run.unit.get_reals(vrs, out)?;
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2GetBoolean`.
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Outcome {
+        if self.run.machine == Machine::InitializationMode {
+            let wants = vrs.iter().any(|vr| self.is_output(*vr, false));
+            self.prepare_outputs(wants)?;
+        }
+        for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            *slot = i32::from(self.run.unit.get_boolean(*vr)?);
+        }
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2GetString`: the pointers stay valid until the next call on this instance.
+    pub fn get_string(&mut self, vrs: &[u32], out: &mut [*const c_char]) -> Outcome {
+        self.strings.clear();
+        for vr in vrs {
+            let text = c_text(self.run.unit.get_string(*vr)?);
+            self.strings.push(text);
+        }
+        for (slot, text) in out.iter_mut().zip(&self.strings) {
+            *slot = text.as_ptr();
+        }
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2GetInteger` / `fmi2SetInteger`: the models have no Integer variables.
+    pub fn no_integers(&self, vrs: &[u32]) -> Outcome {
+        match vrs.first() {
+            Some(vr) => Err(UnitError::UnknownVr {
+                kind: "Integer",
+                vr: *vr,
+            }
+            .into()),
+            None => Ok(Status::Ok),
+        }
+    }
+
+    fn after_set(&mut self) {
+        // Any change before the end of initialisation may change the initial outputs.
+        if !self.run.machine.initialized() {
+            self.run.dirty = true;
+        }
+    }
+
+    /// `fmi2SetReal`.
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Outcome {
+        let initialized = self.run.machine.initialized();
+        for (vr, v) in vrs.iter().zip(values) {
+            self.run.unit.set_real(*vr, *v, initialized)?;
+        }
+        self.after_set();
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2SetBoolean`: any non-zero `fmi2Boolean` is true.
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
+        let initialized = self.run.machine.initialized();
+        for (vr, v) in vrs.iter().zip(values) {
+            self.run.unit.set_boolean(*vr, *v != 0, initialized)?;
+        }
+        self.after_set();
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2SetString` (the texts are copied).
+    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Outcome {
+        let initialized = self.run.machine.initialized();
+        for (vr, v) in vrs.iter().zip(values) {
+            self.run.unit.set_string(*vr, v, initialized)?;
+        }
+        self.after_set();
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2DoStep`: integrates exactly over `[t, t + h]` (whole RK4 steps plus at most one
+    /// partial step). A fall with `stop_on_fall`, or a state that is no longer finite, ends the
+    /// step at the instant of the fall with `fmi2Discard`. Allocation-free unless it logs.
+    pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
+        if !valid_step(h) {
+            return Err(fail!(
+                "communication step size h = {h} s must be a positive finite number"
+            ));
+        }
+        let expected = self.run.time;
+        if !t.is_finite() || !close(t, expected) {
+            return Err(fail!(
+                "currentCommunicationPoint = {t} s does not match the FMU's time {expected} s"
+            ));
+        }
+        let end = t + h;
+        if let Some(stop) = self.run.stop_time {
+            if end > stop && !close(end, stop) {
+                return Err(fail!(
+                    "a step from {t} s by {h} s to {end} s passes the stop time {stop} s"
+                ));
+            }
+        }
+        let stop_on_fall = self.run.unit.stop_on_fall;
+        let Some(sim) = self.run.unit.sim.as_mut() else {
+            return Err(fail!("no simulator after initialisation (internal error)"));
+        };
+        let ends_run = |reason: FallReason| stop_on_fall || reason == FallReason::NotFinite;
+        if let RunOutcome::Fallen { time, reason } = sim.monitor.outcome {
+            if ends_run(reason) {
+                self.run.terminated = true;
+                self.run.machine = Machine::StepFailed;
+                let message = format!(
+                    "fmi2DoStep: the robot fell at {time} s ({}) before this step; stop_on_fall ends the run (fmi2Terminated, last successful time {t} s)",
+                    reason.as_str()
+                );
+                self.logger.log(Level::Discard, &message);
+                return Ok(Status::Discard);
+            }
+        }
+        let before = *sim;
+        sim.advance(h);
+        let fell = !before.monitor.fallen() && sim.monitor.fallen();
+        if let (
+            true,
+            RunOutcome::Fallen {
+                time: fall_time,
+                reason,
+            },
+        ) = (fell, sim.monitor.outcome)
+        {
+            if ends_run(reason) {
+                if fall_time < sim.time() {
+                    // Fell at an inner step: replay whole steps up to it (bit-identical to the
+                    // run that detected it), so outputs and the time are those of the fall.
+                    let dt = before.params.dt;
+                    let n = ((fall_time - before.time()) / dt).round().max(0.0) as u64;
+                    *sim = before;
+                    for _ in 0..n {
+                        sim.advance(dt);
+                    }
+                }
+                let reached = t + (sim.time() - before.time());
+                self.run.time = reached;
+                self.run.terminated = true;
+                self.run.machine = Machine::StepFailed;
+                let message = format!(
+                    "fmi2DoStep: the robot fell at {reached} s ({}); stop_on_fall ends the run: fmi2Discard, fmi2Terminated true, fmi2LastSuccessfulTime {reached} s",
+                    reason.as_str()
+                );
+                self.logger.log(Level::Discard, &message);
+                return Ok(Status::Discard);
+            }
+        }
+        if self.logger.wants(Level::Event) {
+            let recovered = matches!(sim.monitor.outcome, RunOutcome::Recovered { .. })
+                && !matches!(before.monitor.outcome, RunOutcome::Recovered { .. });
+            if let (true, RunOutcome::Fallen { time, reason }) = (fell, sim.monitor.outcome) {
+                self.logger.log(
+                    Level::Event,
+                    &format!("the robot fell at {time} s ({})", reason.as_str()),
+                );
+            }
+            if let (true, RunOutcome::Recovered { time }) = (recovered, sim.monitor.outcome) {
+                self.logger.log(
+                    Level::Event,
+                    &format!("the robot recovered (static balance) at {time} s"),
+                );
+            }
+        }
+        self.run.time = end;
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2LastSuccessfulTime`: the end of the last completed step, or the fall instant.
+    pub fn last_successful_time(&self) -> f64 {
+        self.run.time
+    }
+
+    /// `fmi2Terminated`: whether the model asked to end the run.
+    pub fn terminated(&self) -> bool {
+        self.run.terminated
+    }
+
+    /// `fmi2GetFMUstate`: a new state (`handle == 0`) or an overwrite of an existing one.
+    pub fn get_fmu_state(&mut self, handle: usize) -> Result<usize, Failure> {
+        if handle == 0 {
+            return Ok(self.snapshots.add(self.run.clone()));
+        }
+        let snapshot = self
+            .snapshots
+            .get_mut(handle)
+            .ok_or_else(|| unknown_state(handle))?;
+        snapshot.run.clone_from(&self.run);
+        Ok(handle)
+    }
+
+    /// `fmi2SetFMUstate`: restores the run (life-cycle state, clocks, configuration,
+    /// inputs, simulator), not the identity or the logger settings.
+    pub fn set_fmu_state(&mut self, handle: usize) -> Outcome {
+        let snapshot = self
+            .snapshots
+            .get(handle)
+            .ok_or_else(|| unknown_state(handle))?;
+        self.run.clone_from(&snapshot.run);
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2FreeFMUstate` (`handle == 0` is a no-op).
+    pub fn free_fmu_state(&mut self, handle: usize) -> Outcome {
+        if handle == 0 || self.snapshots.remove(handle) {
+            Ok(Status::Ok)
+        } else {
+            Err(unknown_state(handle))
+        }
+    }
+
+    /// The serialized bytes of a state (`fmi2SerializedFMUstateSize`, `fmi2SerializeFMUstate`).
+    pub fn serialize(&self, handle: usize) -> Result<Vec<u8>, Failure> {
+        let snapshot = self
+            .snapshots
+            .get(handle)
+            .ok_or_else(|| unknown_state(handle))?;
+        Ok(wire::encode(&snapshot.run, &self.guid_hash))
+    }
+
+    /// `fmi2DeSerializeFMUstate`: validates `bytes` and stores them in a new state
+    /// (`handle == 0`) or over an existing one.
+    pub fn deserialize(&mut self, bytes: &[u8], handle: usize) -> Result<usize, Failure> {
+        let run = wire::decode(bytes, &self.guid_hash, &self.pristine.unit).map_err(Failure)?;
+        if handle == 0 {
+            return Ok(self.snapshots.add(run));
+        }
+        let snapshot = self
+            .snapshots
+            .get_mut(handle)
+            .ok_or_else(|| unknown_state(handle))?;
+        snapshot.run = run;
+        Ok(handle)
+    }
+
+    /// How many FMU states this instance holds.
+    #[cfg(test)]
+    pub fn live_states(&self) -> usize {
+        self.snapshots.len()
+    }
+
+    /// The value reference of the Real variable bound to `binding`.
+    #[cfg(test)]
+    pub fn real_vr(&self, binding: ipm::unit::Binding) -> Option<u32> {
+        self.run
+            .unit
+            .variables()
+            .iter()
+            .find(|v| v.binding == binding && matches!(v.start, Start::Real(_)))
+            .map(|v| v.vr)
+    }
+}
+
+fn unknown_state(handle: usize) -> Failure {
+    fail!("FMU state {handle:#x} was not made by this instance or has been freed")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ipm::unit::{Binding, OutputField};
+
+    fn lipm() -> Box<Instance> {
+        let guid = ipm::fmu_package::guid(ModelKind::Lipm);
+        let args = InstantiateArgs {
+            name: "t",
+            fmu_type: FMI2_CO_SIMULATION,
+            guid: &guid,
+            resources: None,
+            logger: None,
+            environment: std::ptr::null_mut(),
+            logging_on: false,
+        };
+        Instance::new(&args).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn started() -> Box<Instance> {
+        let mut i = lipm();
+        i.setup_experiment(None, 0.0, Some(5.0)).ok();
+        i.enter_initialization_mode().ok();
+        i.exit_initialization_mode().ok();
+        i
+    }
+
+    #[test]
+    fn wrong_guid_or_type_is_refused_with_a_reason() {
+        let guid = ipm::fmu_package::guid(ModelKind::Lipm);
+        let mut args = InstantiateArgs {
+            name: "t",
+            fmu_type: FMI2_MODEL_EXCHANGE,
+            guid: &guid,
+            resources: None,
+            logger: None,
+            environment: std::ptr::null_mut(),
+            logging_on: false,
+        };
+        assert!(Instance::new(&args)
+            .err()
+            .unwrap_or_default()
+            .contains("Co-Simulation only"));
+        args.fmu_type = FMI2_CO_SIMULATION;
+        args.guid = "{nope}";
+        assert!(Instance::new(&args)
+            .err()
+            .unwrap_or_default()
+            .contains("GUID"));
+        args.guid = &guid;
+        args.name = "";
+        assert!(Instance::new(&args).is_err());
+    }
+
+    #[test]
+    fn step_checks_time_size_and_stop() {
+        let mut i = started();
+        assert!(i.do_step(0.0, 0.0).is_err());
+        assert!(i.do_step(0.0, f64::NAN).is_err());
+        assert!(i.do_step(0.1, 0.001).is_err());
+        assert_eq!(i.do_step(0.0, 0.001), Ok(Status::Ok));
+        assert_eq!(i.do_step(0.001 + 1e-15, 0.001), Ok(Status::Ok));
+        assert!(i.do_step(0.002, 10.0).is_err());
+    }
+
+    #[test]
+    fn fall_with_stop_on_fall_discards_at_the_fall_instant() {
+        let mut i = lipm();
+        i.set_boolean(&[0], &[7]).ok();
+        let xd0 = i.real_vr(Binding::Xd0).unwrap_or(0);
+        assert_eq!(i.set_real(&[xd0], &[0.4]), Ok(Status::Ok));
+        i.enter_initialization_mode().ok();
+        i.exit_initialization_mode().ok();
+        // The capture point starts beyond the foot: fallen at once, the first step discards.
+        assert_eq!(i.do_step(0.0, 0.1), Ok(Status::Discard));
+        assert!(i.terminated());
+        assert_eq!(i.machine(), Machine::StepFailed);
+        assert_eq!(i.last_successful_time(), 0.0);
+    }
+
+    #[test]
+    fn fall_inside_a_step_reports_its_time() {
+        let mut i = lipm();
+        i.set_boolean(&[0], &[1]).ok();
+        let xd0 = i.real_vr(Binding::Xd0).unwrap_or(0);
+        i.set_real(&[xd0], &[0.0]).ok();
+        // A steady 30 N push needs a CoP beyond the foot: the robot stands, then falls.
+        let push = i
+            .real_vr(Binding::In(ipm::unit::InputField::Push))
+            .unwrap_or(0);
+        assert_eq!(i.set_real(&[push], &[30.0]), Ok(Status::Ok));
+        i.enter_initialization_mode().ok();
+        i.exit_initialization_mode().ok();
+        assert_eq!(i.do_step(0.0, 1.0), Ok(Status::Discard));
+        let t = i.last_successful_time();
+        assert!(t > 0.0 && t < 1.0, "{t}");
+        let fallen = i
+            .run
+            .unit
+            .variables()
+            .iter()
+            .find(|v| v.binding == Binding::Out(OutputField::Fallen))
+            .map(|v| v.vr);
+        let mut out = [0];
+        i.get_boolean(&[fallen.unwrap_or(0)], &mut out).ok();
+        assert_eq!(out, [1]);
+    }
+
+    #[test]
+    fn states_round_trip_and_foreign_handles_fail() {
+        let mut i = started();
+        let h = i.get_fmu_state(0).unwrap_or(0);
+        i.do_step(0.0, 0.5).ok();
+        assert!(i.set_fmu_state(h).is_ok());
+        assert_eq!(i.run.time, 0.0);
+        assert!(i.set_fmu_state(h + 1).is_err());
+        let bytes = i.serialize(h).unwrap_or_default();
+        let h2 = i.deserialize(&bytes, 0).unwrap_or(0);
+        assert_eq!(i.serialize(h2).unwrap_or_default(), bytes);
+        assert!(i.free_fmu_state(h).is_ok() && i.free_fmu_state(h).is_err());
+        assert_eq!(i.live_states(), 1);
+    }
+
+    #[test]
+    fn unknown_category_is_refused() {
+        let mut i = lipm();
+        assert!(i.set_debug_logging(true, &[b"logEvents"]).is_ok());
+        assert!(i
+            .set_debug_logging(true, &[b"logWhatever"])
+            .unwrap_err()
+            .0
+            .contains("logWhatever"));
+    }
+}
