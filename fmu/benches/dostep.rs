@@ -1,1 +1,111 @@
-fn main() {}
+//! Cost of one communication step of h = 1 ms (one internal RK4 step) for each model, three ways:
+//! - `core`: `ipm::run::Simulator::advance` called directly (no FMI at all);
+//! - `fmi_inprocess`: the exported `fmi2DoStep` called through the rlib (the FMI boundary:
+//!   pointer check, state machine, panic guard, time checks) without a dynamic call;
+//! - `fmi_dlopen`: the packaged FMU loaded by the `fmi` crate (dlopen) and stepped through it,
+//!   as a native Rust host does.
+//!
+//! The FMUs come from `IPM_FMU_DIR` or are built and packaged first. Run with
+//! `cargo bench -p ipm-fmu --bench dostep`; benches/fmpy_dostep.py measures the same through
+//! fmpy.
+
+use std::ffi::CString;
+use std::hint::black_box;
+use std::path::PathBuf;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use fmi::fmi2::import::Fmi2Import;
+use fmi::fmi2::instance::{CoSimulation, Common};
+use ipm::model::ModelKind;
+use ipm::unit::ModelUnit;
+use ipm_fmu::exports::*;
+use ipm_fmu::types::*;
+
+const H: f64 = 0.001;
+
+fn fmu_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("IPM_FMU_DIR") {
+        return PathBuf::from(dir);
+    }
+    let dir = std::env::temp_dir().join(format!("ipm-fmu-bench-{}", std::process::id()));
+    if let Err(e) = ipm::fmu_package::build_and_package(&dir) {
+        panic!("building the FMUs for the bench: {e}");
+    }
+    dir
+}
+
+fn bench(c: &mut Criterion) {
+    let dir = fmu_dir();
+    for kind in ModelKind::ALL {
+        let name = kind.display_name();
+        let mut group = c.benchmark_group(format!("doStep_1ms/{name}"));
+
+        let mut unit = ModelUnit::new(kind);
+        if let Err(e) = unit.initialize(0.0) {
+            panic!("{name}: {e}");
+        }
+        let mut sim = unit.sim.unwrap_or_else(|| panic!("{name}: no simulator"));
+        group.bench_function("core", |b| {
+            b.iter(|| black_box(&mut sim).advance(black_box(H)))
+        });
+
+        let guid = CString::new(ipm::fmu_package::guid(kind)).unwrap_or_default();
+        let callbacks = Fmi2CallbackFunctions {
+            logger: None,
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: std::ptr::null_mut(),
+        };
+        // SAFETY: valid strings and callbacks; the instance is used only below and freed once.
+        let comp = unsafe {
+            let comp = fmi2Instantiate(
+                c"bench".as_ptr(),
+                FMI2_CO_SIMULATION,
+                guid.as_ptr(),
+                std::ptr::null(),
+                &callbacks,
+                0,
+                0,
+            );
+            assert!(!comp.is_null());
+            fmi2SetupExperiment(comp, 0, 0.0, 0.0, 0, 0.0);
+            fmi2EnterInitializationMode(comp);
+            fmi2ExitInitializationMode(comp);
+            comp
+        };
+        let mut n = 0u64;
+        group.bench_function("fmi_inprocess", |b| {
+            b.iter(|| {
+                // t_n = n h, as masters compute it.
+                // SAFETY: `comp` is a live instance from fmi2Instantiate.
+                let status = unsafe { fmi2DoStep(comp, n as f64 * H, H, 1) };
+                n += 1;
+                black_box(status)
+            })
+        });
+        // SAFETY: freed exactly once, after its last use.
+        unsafe { fmi2FreeInstance(comp) };
+
+        let import: Fmi2Import = fmi::import::from_path(dir.join(format!("{name}.fmu")))
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let mut inst = import
+            .instantiate_cs("bench", false, false)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        Common::setup_experiment(&mut inst, None, 0.0, None).ok();
+        Common::enter_initialization_mode(&mut inst).ok();
+        Common::exit_initialization_mode(&mut inst).ok();
+        let mut n = 0u64;
+        group.bench_function("fmi_dlopen", |b| {
+            b.iter(|| {
+                let r = inst.do_step(n as f64 * H, H, true);
+                n += 1;
+                black_box(r.is_ok())
+            })
+        });
+        group.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
