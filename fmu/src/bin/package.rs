@@ -1,8 +1,11 @@
-//! `ipm-fmu-package OUT_DIR [LIBRARY]`: writes the six FMUs (`OUT_DIR/<Model>.fmu`) from the
-//! `ipm_fmu` shared library that cargo built next to this program (or from LIBRARY).
+//! `ipm-fmu-package OUT_DIR [LIBRARY]`: writes the six FMUs (`OUT_DIR/<Model>.fmu`).
 //!
-//! `cargo run --release -p ipm-fmu --bin ipm-fmu-package -- OUT_DIR` builds the library and this
-//! program together, so the FMUs always carry the current binary.
+//! Without LIBRARY it runs `cargo build --release -p ipm-fmu --lib` first (through
+//! `ipm::fmu_package::build_and_package`), so the FMUs always carry the current binary: a
+//! `cargo run` of this program compiles the shared library too but does not refresh the copy in
+//! the target folder, which could then be stale. With LIBRARY it packages that file as it is.
+//!
+//! Typical use: `cargo run --release -p ipm-fmu --bin ipm-fmu-package -- OUT_DIR`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -13,25 +16,11 @@ fn main() -> ExitCode {
         eprintln!("usage: ipm-fmu-package OUT_DIR [LIBRARY]");
         return ExitCode::from(2);
     };
-    let library = match args.next() {
-        Some(lib) => PathBuf::from(lib),
-        None => {
-            let exe = match std::env::current_exe() {
-                Ok(exe) => exe,
-                Err(e) => {
-                    eprintln!("ipm-fmu-package: cannot locate this program: {e}");
-                    return ExitCode::FAILURE;
-                }
-            };
-            let name = format!(
-                "{}ipm_fmu{}",
-                std::env::consts::DLL_PREFIX,
-                std::env::consts::DLL_SUFFIX
-            );
-            exe.parent().map(|d| d.join(name)).unwrap_or_default()
-        }
+    let written = match args.next() {
+        Some(library) => ipm::fmu_package::package_all(&PathBuf::from(library), &out_dir),
+        None => ipm::fmu_package::build_and_package(&out_dir),
     };
-    match ipm::fmu_package::package_all(&library, &out_dir) {
+    match written {
         Ok(paths) => {
             for p in paths {
                 println!("{}", p.display());
