@@ -224,11 +224,9 @@ impl Instance {
                 ));
             }
         }
-        if let Some(tol) = tolerance {
-            if !(tol.is_finite() && tol > 0.0) {
-                return Err(fail!("tolerance = {tol} must be a positive finite number"));
-            }
-        }
+        // The fixed-step integrator does not use the tolerance, so an odd value (some masters
+        // pass 0) is kept as "undefined" rather than failing the experiment.
+        let tolerance = tolerance.filter(|t| t.is_finite() && *t > 0.0);
         self.run.start_time = start;
         self.run.time = start;
         self.run.stop_time = stop;
