@@ -12,6 +12,7 @@
 
 pub mod capture;
 pub mod cosim;
+pub mod engine;
 pub mod fmu_package;
 pub mod integrate;
 pub mod model;
