@@ -83,10 +83,12 @@ fn integration_is_exact_over_communication_steps_that_are_not_multiples_of_dt() 
 
 #[test]
 fn tmipm_and_mmipm_with_massless_swing_leg_equal_the_lipm() {
-    let mut p = Params::default();
-    p.m_thigh = 0.0;
-    p.m_shin = 0.0;
-    p.m_foot = 0.0;
+    let p = Params {
+        m_thigh: 0.0,
+        m_shin: 0.0,
+        m_foot: 0.0,
+        ..Params::default()
+    };
     let lipm = Model::new(ModelKind::Lipm, &p).unwrap();
     for kind in [ModelKind::Tmipm, ModelKind::Mmipm] {
         let m = Model::new(kind, &p).unwrap();
@@ -283,10 +285,12 @@ fn ankle_bisection_matches_the_capture_point_velocity() {
 fn ankle_and_flywheel_band_matches_pratts_bang_bang_widening() {
     // Several inertia / angle / torque limits: the edge must follow Pratt's closed form.
     for (inertia, theta_max, tau_max) in [(0.08, 0.6, 5.0), (0.2, 1.0, 10.0), (0.05, 0.3, 3.0)] {
-        let mut p = Params::default();
-        p.flywheel_inertia = inertia;
-        p.theta_max = theta_max;
-        p.tau_max = tau_max;
+        let p = Params {
+            flywheel_inertia: inertia,
+            theta_max,
+            tau_max,
+            ..Params::default()
+        };
         let omega = (p.g / p.zc).sqrt();
         let widening = flywheel_widening(tau_max, theta_max, inertia, p.lumped_mass(), p.g, omega);
         let theory = omega * (p.cop_max() + widening);

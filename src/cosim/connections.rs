@@ -171,10 +171,11 @@ impl SystemSpec {
         if spec.fmus.is_empty() {
             return Err(err(0, "no `fmu` statement".into()));
         }
-        if !(spec.step > 0.0) {
+        // NaN (not given) fails these comparisons too.
+        if spec.step.is_nan() || spec.step <= 0.0 {
             return Err(err(0, "`step` must be given and positive".into()));
         }
-        if !(spec.stop > spec.start) {
+        if spec.stop.is_nan() || spec.stop <= spec.start {
             return Err(err(0, "`stop` must be given and after `start`".into()));
         }
         Ok(spec)
