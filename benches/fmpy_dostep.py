@@ -21,6 +21,9 @@ import tempfile
 import time
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
+# Steps of one recovery window (4 s): the run restarts from its initial FMU state after each, so
+# the state never decays into subnormal numbers (slow arithmetic unrelated to real runs).
+WINDOW = 4000
 MODELS = ["IP", "LIPM", "TMIPM", "MMIPM", "LIPPFM", "ELIPPFM"]
 
 
@@ -67,13 +70,21 @@ def main():
         s.enterInitializationMode()
         s.exitInitializationMode()
         comp = s.component
+        initial = s.getFMUstate()
         state = {"n": 0}
 
+        def restart_window():
+            if state["n"] == WINDOW:
+                s.setFMUstate(initial)
+                state["n"] = 0
+
         def low(_):
+            restart_window()
             s.fmi2DoStep(comp, state["n"] * h, h, 1)
             state["n"] += 1
 
         def high(_):
+            restart_window()
             s.doStep(state["n"] * h, h)
             state["n"] += 1
 
@@ -85,6 +96,7 @@ def main():
             core_us = args.core_ns / 1000.0
             line += f"   overhead vs core: lowlevel {100 * (lowlevel - core_us) / core_us:.0f} %, doStep {100 * (wrapped - core_us) / core_us:.0f} %"
         print(line)
+        s.freeFMUstate(initial)
         s.terminate()
         s.fmi2FreeInstance(comp)
 

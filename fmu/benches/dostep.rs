@@ -22,6 +22,10 @@ use ipm_fmu::exports::*;
 use ipm_fmu::types::*;
 
 const H: f64 = 0.001;
+/// Steps of one recovery window: every run restarts from the initial state after this many steps
+/// (4 s: the default push is recovered and the robot rests). Endless stepping would let the
+/// state decay into subnormal numbers, whose slow arithmetic says nothing about real runs.
+const WINDOW: u64 = 4000;
 
 fn fmu_dir() -> PathBuf {
     if let Some(dir) = std::env::var_os("IPM_FMU_DIR") {
@@ -44,9 +48,17 @@ fn bench(c: &mut Criterion) {
         if let Err(e) = unit.initialize(0.0) {
             panic!("{name}: {e}");
         }
-        let mut sim = unit.sim.unwrap_or_else(|| panic!("{name}: no simulator"));
+        let start = unit.sim.unwrap_or_else(|| panic!("{name}: no simulator"));
+        let mut sim = start;
+        let mut k = 0u64;
         group.bench_function("core", |b| {
-            b.iter(|| black_box(&mut sim).advance(black_box(H)))
+            b.iter(|| {
+                if k % WINDOW == 0 {
+                    sim = start;
+                }
+                k += 1;
+                black_box(&mut sim).advance(black_box(H))
+            })
         });
 
         let guid = CString::new(ipm::fmu_package::guid(kind)).unwrap_or_default();
@@ -57,6 +69,7 @@ fn bench(c: &mut Criterion) {
             step_finished: None,
             component_environment: std::ptr::null_mut(),
         };
+        let mut state: *mut std::ffi::c_void = std::ptr::null_mut();
         // SAFETY: valid strings and callbacks; the instance is used only below and freed once.
         let comp = unsafe {
             let comp = fmi2Instantiate(
@@ -72,20 +85,29 @@ fn bench(c: &mut Criterion) {
             fmi2SetupExperiment(comp, 0, 0.0, 0.0, 0, 0.0);
             fmi2EnterInitializationMode(comp);
             fmi2ExitInitializationMode(comp);
+            fmi2GetFMUstate(comp, &mut state);
             comp
         };
-        let mut n = 0u64;
+        let mut k = 0u64;
         group.bench_function("fmi_inprocess", |b| {
             b.iter(|| {
-                // t_n = n h, as masters compute it.
-                // SAFETY: `comp` is a live instance from fmi2Instantiate.
-                let status = unsafe { fmi2DoStep(comp, n as f64 * H, H, 1) };
-                n += 1;
-                black_box(status)
+                let n = k % WINDOW;
+                k += 1;
+                // SAFETY: `comp` is a live instance and `state` one of its FMU states.
+                unsafe {
+                    if n == 0 {
+                        fmi2SetFMUstate(comp, state);
+                    }
+                    // t_n = n h, as masters compute it.
+                    black_box(fmi2DoStep(comp, n as f64 * H, H, 1))
+                }
             })
         });
-        // SAFETY: freed exactly once, after its last use.
-        unsafe { fmi2FreeInstance(comp) };
+        // SAFETY: each freed exactly once, after its last use.
+        unsafe {
+            fmi2FreeFMUstate(comp, &mut state);
+            fmi2FreeInstance(comp);
+        }
 
         let import: Fmi2Import = fmi::import::from_path(dir.join(format!("{name}.fmu")))
             .unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -95,12 +117,18 @@ fn bench(c: &mut Criterion) {
         Common::setup_experiment(&mut inst, None, 0.0, None).ok();
         Common::enter_initialization_mode(&mut inst).ok();
         Common::exit_initialization_mode(&mut inst).ok();
-        let mut n = 0u64;
+        let saved = inst
+            .get_fmu_state()
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let mut k = 0u64;
         group.bench_function("fmi_dlopen", |b| {
             b.iter(|| {
-                let r = inst.do_step(n as f64 * H, H, true);
-                n += 1;
-                black_box(r.is_ok())
+                let n = k % WINDOW;
+                k += 1;
+                if n == 0 {
+                    black_box(inst.set_fmu_state(&saved));
+                }
+                black_box(inst.do_step(n as f64 * H, H, true).is_ok())
             })
         });
         group.finish();
