@@ -26,6 +26,9 @@ use crate::model::{BalanceModel, Input, Model, ModelKind, Outputs, State};
 use crate::params::{ParamError, Params};
 use crate::strategy::{balance, StrategyError, StrategySet};
 
+/// State components smaller than this (in SI units) are set to zero after every step.
+pub const FLUSH_BELOW: f64 = 1e-150;
+
 /// Who drives the model's inputs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum Control {
@@ -296,6 +299,13 @@ impl Simulator {
         m.peak_zdd = m.peak_zdd.max(u.zdd.abs());
         self.applied = u;
         self.state = rk4(&self.model, &self.state, &u, h);
+        // A run at rest decays towards zero; flushing far below any physical resolution keeps
+        // the state out of subnormal numbers, which cost 10-100x per operation.
+        self.state.apply(|v| {
+            if v.abs() < FLUSH_BELOW {
+                *v = 0.0;
+            }
+        });
     }
 
     /// Updates the monitor for the current state.
