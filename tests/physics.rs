@@ -340,11 +340,20 @@ fn recovery_respects_every_limit() {
 fn a_long_run_at_rest_never_reaches_subnormal_numbers() {
     // Ten simulated minutes at rest: the state decays by e^{-omega t}, far past 1e-308.
     let p = Params::default();
-    let set = StrategySet { ankle: true, hip: true, height: false };
-    let mut sim = Simulator::new(ModelKind::Lippfm, p, Control::Strategy(set), 0.0, 0.1, 0.0).unwrap();
+    let set = StrategySet {
+        ankle: true,
+        hip: true,
+        height: false,
+    };
+    let mut sim =
+        Simulator::new(ModelKind::Lippfm, p, Control::Strategy(set), 0.0, 0.1, 0.0).unwrap();
     for _ in 0..600 {
         sim.advance(1.0);
-        assert!(sim.state.iter().all(|v| *v == 0.0 || v.is_normal()), "{}", sim.state);
+        assert!(
+            sim.state.iter().all(|v| *v == 0.0 || v.is_normal()),
+            "{}",
+            sim.state
+        );
     }
     assert!(sim.monitor.at_rest);
 }
