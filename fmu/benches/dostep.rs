@@ -53,7 +53,7 @@ fn bench(c: &mut Criterion) {
         let mut k = 0u64;
         group.bench_function("core", |b| {
             b.iter(|| {
-                if k % WINDOW == 0 {
+                if k.is_multiple_of(WINDOW) {
                     sim = start;
                 }
                 k += 1;
