@@ -1,17 +1,23 @@
-//! Variable tables: each simulation unit (one per balance model) declared once as data.
+//! Variable tables and simulation units: every unit (one per balance model, and the walking
+//! engine) declared once as data, behind one [`Unit`] trait.
 //!
-//! A [`Variable`] carries name, value reference, causality, variability, initial, start, unit,
-//! description and range. The FMU's modelDescription.xml, its value-reference dispatch, telemetry
-//! signal names and the docs all derive from [`model_variables`]; [`ModelUnit`] reads and writes
-//! a running [`Simulator`] through the same table. The vocabulary (causality, variability,
+//! A [`Variable`] carries name, value reference, causality, variability, initial, type and start,
+//! unit, description and range, plus a binding `B` that says what it reads or writes inside its
+//! unit ([`Binding`] for the balance models, [`crate::engine::unit::EngineBinding`] for the
+//! engine). The FMUs' modelDescription.xml, their value-reference dispatch, telemetry signal
+//! names and the docs all derive from these tables. The vocabulary (causality, variability,
 //! initial) is FMI 2.0's, but nothing here calls or knows the FMI C API.
 
-use std::sync::Arc;
+pub mod codec;
+mod model;
+mod model_wire;
 
-use crate::model::{BalanceModel, Input, ModelKind};
-use crate::params::{ParamError, Params, PARAMS};
-use crate::run::{Control, InputError, Outcome, SetupError, Simulator};
-use crate::strategy::StrategySet;
+pub use model::{
+    default_strategy, default_xd0, model_variables, parse_control, Binding, InputField, ModelUnit,
+    OutputField, UnitError,
+};
+
+use crate::model::ModelKind;
 
 /// Who sets or reads a variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -48,87 +54,60 @@ pub enum Initial {
     Unset,
 }
 
-/// A variable's type and start value.
+/// A variable's type and start value. Calculated outputs have none (`None`): FMI 2.0 forbids a
+/// start value on `initial="calculated"`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Start {
-    /// Real with a start value (or none).
+    /// Real.
     Real(Option<f64>),
-    /// Boolean with a start value (or none).
+    /// Integer (`fmi2Integer`, a C `int`).
+    Integer(Option<i32>),
+    /// Boolean.
     Boolean(Option<bool>),
-    /// String with a start value.
-    String(&'static str),
+    /// String.
+    String(Option<&'static str>),
 }
 
-/// What a variable is bound to in the unit.
+/// The four FMI 2.0 scalar types, for value-reference lookups (references are scoped per type).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Binding {
-    /// A row of [`PARAMS`].
-    Param(usize),
-    /// Initial COM position.
-    X0,
-    /// Initial COM velocity.
-    Xd0,
-    /// The strategy string (`none`, `ankle`, `ankle+hip`, ..., or `external`).
-    Strategy,
-    /// Whether a fall ends the run.
-    StopOnFall,
-    /// An input field.
-    In(InputField),
-    /// An output signal.
-    Out(OutputField),
-    /// A model state (index into the state vector).
-    State(usize),
+pub enum VarType {
+    /// `fmi2Real`.
+    Real,
+    /// `fmi2Integer`.
+    Integer,
+    /// `fmi2Boolean`.
+    Boolean,
+    /// `fmi2String`.
+    String,
 }
 
-/// The model inputs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum InputField {
-    /// CoP in m.
-    Cop,
-    /// Flywheel torque in N m.
-    TauW,
-    /// Vertical COM acceleration in m/s^2.
-    Zdd,
-    /// Horizontal push force in N.
-    Push,
+impl VarType {
+    /// The type's name as FMI writes it (`Real`, `Integer`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+            VarType::Boolean => "Boolean",
+            VarType::String => "String",
+        }
+    }
 }
 
-/// The model outputs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum OutputField {
-    /// COM x.
-    X,
-    /// COM xdot.
-    Xd,
-    /// COM z.
-    Z,
-    /// COM zdot.
-    Zd,
-    /// ZMP.
-    Zmp,
-    /// Capture point.
-    Cp,
-    /// CMP.
-    Cmp,
-    /// Flywheel angle.
-    ThetaW,
-    /// Flywheel rate.
-    ThetaWDot,
-    /// Applied CoP.
-    AppliedCop,
-    /// Applied flywheel torque.
-    AppliedTau,
-    /// Applied vertical acceleration.
-    AppliedZdd,
-    /// At rest (recovery criterion holds now).
-    Recovered,
-    /// Fallen (latched).
-    Fallen,
+impl Start {
+    /// The scalar type.
+    pub fn var_type(&self) -> VarType {
+        match self {
+            Start::Real(_) => VarType::Real,
+            Start::Integer(_) => VarType::Integer,
+            Start::Boolean(_) => VarType::Boolean,
+            Start::String(_) => VarType::String,
+        }
+    }
 }
 
-/// One row of a unit's variable table.
+/// One row of a unit's variable table; `B` is what the row is bound to inside its unit.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Variable {
+pub struct Variable<B = Binding> {
     /// Structured name (`robot.zc`, `com.x`, `state.theta`).
     pub name: String,
     /// Value reference, unique per type within the unit.
@@ -152,825 +131,179 @@ pub struct Variable {
     /// Scale used by tools for relative tolerances, where meaningful.
     pub nominal: Option<f64>,
     /// What it is bound to.
-    pub binding: Binding,
+    pub binding: B,
     /// Inputs an output depends on directly (value references of Real inputs).
     pub depends_on: Vec<u32>,
 }
 
-/// The default strategy of a model's unit: every actuator it has.
-pub fn default_strategy(kind: ModelKind) -> StrategySet {
-    let caps = kind.capabilities();
-    StrategySet {
-        ankle: true,
-        hip: caps.flywheel,
-        height: caps.height,
+impl<B> Variable<B> {
+    /// The scalar type.
+    pub fn var_type(&self) -> VarType {
+        self.start.var_type()
+    }
+
+    /// Whether this row is the variable of type `t` with reference `vr`.
+    pub fn is(&self, t: VarType, vr: u32) -> bool {
+        self.vr == vr && self.var_type() == t
     }
 }
 
-/// The default initial COM velocity of a model's unit, m/s: a push its default strategy
-/// recovers from within the default experiment's 5 s. With the ankle alone the capture point
-/// `xd0/omega` must stay inside the 5 cm front half of the foot (0.15 m/s gives about 3.4 cm,
-/// recovered in about 1.2 s); for the flywheel models 0.24 m/s puts it beyond the foot, a push
-/// only the hip strategy recovers from (in about 3.5 s).
-pub fn default_xd0(kind: ModelKind) -> f64 {
-    if kind.capabilities().flywheel {
-        0.24
-    } else {
-        0.15
+/// The variable of type `t` with reference `vr` in a table.
+pub fn find_variable<B>(vars: &[Variable<B>], t: VarType, vr: u32) -> Option<&Variable<B>> {
+    vars.iter().find(|v| v.is(t, vr))
+}
+
+/// Why a write is refused by causality and phase, if it is (the same rule for every unit):
+/// inputs always; parameters before the end of initialisation, or later if tunable; never an
+/// output. The text completes "variable `x` cannot be set ...".
+pub fn settable<B>(var: &Variable<B>, initialized: bool) -> Result<(), &'static str> {
+    match var.causality {
+        Causality::Input => Ok(()),
+        Causality::Parameter if !initialized || var.variability == Variability::Tunable => Ok(()),
+        Causality::Parameter => Err("after initialisation (it is fixed)"),
+        Causality::Output => Err("(it is an output)"),
     }
 }
 
-/// First value reference of the inputs (parameters take 0..PARAMS.len()+2).
-const VR_INPUTS: u32 = 100;
-/// First value reference of the outputs.
-const VR_OUTPUTS: u32 = 200;
-/// First value reference of the state outputs.
-const VR_STATES: u32 = 300;
+/// Every kind of unit the FMUs serve; the GUID and model identifier are per kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum UnitKind {
+    /// A balance model with its capture-point controller.
+    Model(ModelKind),
+    /// The walking engine (controller, planner, internal or external plant).
+    WalkingEngine,
+}
 
-/// One output row of the table: name, field, unit, description, direct inputs, present.
-type OutputRow = (
-    &'static str,
-    OutputField,
-    &'static str,
-    &'static str,
-    Vec<u32>,
-    bool,
-);
-
-/// The variable table of a balance-model unit. Value references: parameters 0.., initial
-/// conditions after them, inputs 100.., outputs 200.., states 300..; Boolean and String
-/// variables have their own (type-scoped) references starting at 0.
-pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
-    let caps = kind.capabilities();
-    let defaults = Params::default();
-    let mut v = Vec::new();
-    for (i, spec) in PARAMS.iter().enumerate() {
-        v.push(Variable {
-            name: spec.name.to_string(),
-            vr: i as u32,
-            causality: Causality::Parameter,
-            variability: Variability::Fixed,
-            initial: Initial::Exact,
-            start: Start::Real(Some(spec.get(&defaults))),
-            unit: spec.unit,
-            description: spec.description.to_string(),
-            min: Some(spec.min),
-            max: Some(spec.max),
-            nominal: (spec.default > 0.0).then_some(spec.default),
-            binding: Binding::Param(i),
-            depends_on: Vec::new(),
-        });
-    }
-    let n = PARAMS.len() as u32;
-    let init = |name: &str, vr, start, unit, description: &str, binding| Variable {
-        name: name.to_string(),
-        vr,
-        causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        initial: Initial::Exact,
-        start: Start::Real(Some(start)),
-        unit,
-        description: description.to_string(),
-        min: Some(-0.5),
-        max: Some(0.5),
-        nominal: None,
-        binding,
-        depends_on: Vec::new(),
-    };
-    v.push(init(
-        "init.x0",
-        n,
-        0.0,
-        "m",
-        "initial COM position, stance-ankle frame",
-        Binding::X0,
-    ));
-    v.push(init(
-        "init.xd0",
-        n + 1,
-        default_xd0(kind),
-        "m/s",
-        "initial COM velocity (a push already applied)",
-        Binding::Xd0,
-    ));
-    v.push(Variable {
-        name: "strategy".into(),
-        vr: 0,
-        causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        initial: Initial::Exact,
-        start: Start::String(match default_strategy(kind) {
-            s if s.hip && s.height => "ankle+hip+height",
-            s if s.hip => "ankle+hip",
-            _ => "ankle",
-        }),
-        unit: "",
-        description: "built-in recovery controller: none, ankle, hip, height or a + combination the model supports; external: the inputs drive the model".into(),
-        min: None,
-        max: None,
-        nominal: None,
-        binding: Binding::Strategy,
-        depends_on: Vec::new(),
-    });
-    v.push(Variable {
-        name: "stop_on_fall".into(),
-        vr: 0,
-        causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        initial: Initial::Exact,
-        start: Start::Boolean(Some(false)),
-        unit: "",
-        description: "true: a fall ends the simulation (doStep returns fmi2Discard, terminated)"
-            .into(),
-        min: None,
-        max: None,
-        nominal: None,
-        binding: Binding::StopOnFall,
-        depends_on: Vec::new(),
-    });
-    let inputs: [(&str, InputField, &str, &str, bool); 4] = [
-        (
-            "input.cop",
-            InputField::Cop,
-            "m",
-            "CoP in the stance-ankle frame (strategy external), saturated to the foot",
-            true,
-        ),
-        (
-            "input.tau_w",
-            InputField::TauW,
-            "N.m",
-            "flywheel/hip torque (strategy external), saturated to +-tau_max",
-            caps.flywheel,
-        ),
-        (
-            "input.zdd",
-            InputField::Zdd,
-            "m/s2",
-            "vertical COM acceleration (strategy external), saturated to +-zdd_max",
-            caps.height,
-        ),
-        (
-            "input.push",
-            InputField::Push,
-            "N",
-            "external horizontal push on the COM, forward positive (every strategy)",
-            true,
-        ),
+impl UnitKind {
+    /// Every unit kind: the six models in [`ModelKind::ALL`] order, then the walking engine.
+    pub const ALL: [UnitKind; 7] = [
+        UnitKind::Model(ModelKind::Ip),
+        UnitKind::Model(ModelKind::Lipm),
+        UnitKind::Model(ModelKind::Tmipm),
+        UnitKind::Model(ModelKind::Mmipm),
+        UnitKind::Model(ModelKind::Lippfm),
+        UnitKind::Model(ModelKind::Elippfm),
+        UnitKind::WalkingEngine,
     ];
-    let mut input_vrs = Vec::new();
-    for (i, (name, field, unit, description, used)) in inputs.into_iter().enumerate() {
-        if !used {
-            continue;
+
+    /// The FMI model identifier (also the .fmu and binary file name).
+    pub fn identifier(self) -> &'static str {
+        match self {
+            UnitKind::Model(k) => k.display_name(),
+            UnitKind::WalkingEngine => "WalkingEngine",
         }
-        let vr = VR_INPUTS + i as u32;
-        input_vrs.push((field, vr));
-        v.push(Variable {
-            name: name.into(),
-            vr,
-            causality: Causality::Input,
-            variability: Variability::Continuous,
-            initial: Initial::Unset,
-            start: Start::Real(Some(0.0)),
-            unit,
-            description: description.into(),
-            min: None,
-            max: None,
-            nominal: None,
-            binding: Binding::In(field),
-            depends_on: Vec::new(),
-        });
     }
-    let vr_of = |f: InputField| input_vrs.iter().find(|(g, _)| *g == f).map(|(_, vr)| *vr);
-    // Direct feedthrough only in external mode; declared so masters can order their calls.
-    let through = |fields: &[InputField]| {
-        fields
-            .iter()
-            .filter_map(|f| vr_of(*f))
-            .collect::<Vec<u32>>()
+
+    /// A small stable number for serialized states (models 0..5, the engine 6).
+    pub fn tag(self) -> u8 {
+        UnitKind::ALL.iter().position(|k| *k == self).unwrap_or(0) as u8
+    }
+
+    /// The kind with tag `tag`.
+    pub fn from_tag(tag: u8) -> Option<UnitKind> {
+        UnitKind::ALL.get(usize::from(tag)).copied()
+    }
+}
+
+impl From<ModelKind> for UnitKind {
+    fn from(k: ModelKind) -> Self {
+        UnitKind::Model(k)
+    }
+}
+
+impl std::fmt::Display for UnitKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.identifier())
+    }
+}
+
+/// How a step ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StepEnd {
+    /// The whole interval was simulated.
+    Completed,
+    /// The run ended (a fall with `stop_on_fall`, or a state that is no longer finite): the
+    /// unit stopped `elapsed` s into the interval, at the fall. `earlier` says the fall happened
+    /// before this step (then `elapsed` is 0).
+    Ended {
+        /// Time simulated in this step, s.
+        elapsed: f64,
+        /// Unit time of the fall, s.
+        fall_time: f64,
+        /// Why it fell.
+        reason: &'static str,
+        /// The fall happened before this step.
+        earlier: bool,
+    },
+}
+
+/// What a step did, for the caller to report (allocation-free).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepReport {
+    /// How it ended.
+    pub end: StepEnd,
+    /// The robot fell during this step: unit time and reason.
+    pub fell: Option<(f64, &'static str)>,
+    /// The recovery criterion started to hold during this step, at this unit time.
+    pub recovered: Option<f64>,
+}
+
+impl StepReport {
+    /// A completed step without events.
+    pub const COMPLETED: StepReport = StepReport {
+        end: StepEnd::Completed,
+        fell: None,
+        recovered: None,
     };
-    let cop_tau = through(&[InputField::Cop, InputField::TauW, InputField::Zdd]);
-    let outputs: Vec<OutputRow> = vec![
-        (
-            "com.x",
-            OutputField::X,
-            "m",
-            "COM horizontal position (main mass for TMIPM/MMIPM)",
-            vec![],
-            true,
-        ),
-        (
-            "com.xd",
-            OutputField::Xd,
-            "m/s",
-            "COM horizontal velocity",
-            vec![],
-            true,
-        ),
-        ("com.z", OutputField::Z, "m", "COM height", vec![], true),
-        (
-            "com.zd",
-            OutputField::Zd,
-            "m/s",
-            "COM vertical velocity",
-            vec![],
-            true,
-        ),
-        (
-            "zmp",
-            OutputField::Zmp,
-            "m",
-            "ZMP (equal to the CoP applied)",
-            through(&[InputField::Cop]),
-            true,
-        ),
-        (
-            "cp",
-            OutputField::Cp,
-            "m",
-            "capture point (DCM) x + xdot/omega",
-            vec![],
-            true,
-        ),
-        (
-            "cmp",
-            OutputField::Cmp,
-            "m",
-            "centroidal moment pivot p + tau_w/(m g)",
-            cop_tau.clone(),
-            true,
-        ),
-        (
-            "flywheel.theta",
-            OutputField::ThetaW,
-            "rad",
-            "flywheel angle",
-            vec![],
-            caps.flywheel,
-        ),
-        (
-            "flywheel.theta_d",
-            OutputField::ThetaWDot,
-            "rad/s",
-            "flywheel rate",
-            vec![],
-            caps.flywheel,
-        ),
-        (
-            "applied.cop",
-            OutputField::AppliedCop,
-            "m",
-            "CoP applied (controller or saturated input)",
-            through(&[InputField::Cop]),
-            true,
-        ),
-        (
-            "applied.tau_w",
-            OutputField::AppliedTau,
-            "N.m",
-            "flywheel torque applied",
-            through(&[InputField::TauW]),
-            caps.flywheel,
-        ),
-        (
-            "applied.zdd",
-            OutputField::AppliedZdd,
-            "m/s2",
-            "vertical acceleration applied",
-            through(&[InputField::Zdd]),
-            caps.height,
-        ),
-    ];
-    for (i, (name, field, unit, description, deps, used)) in outputs.into_iter().enumerate() {
-        if !used {
-            continue;
-        }
-        v.push(Variable {
-            name: name.into(),
-            vr: VR_OUTPUTS + i as u32,
-            causality: Causality::Output,
-            variability: Variability::Continuous,
-            initial: Initial::Calculated,
-            start: Start::Real(None),
-            unit,
-            description: description.into(),
-            min: None,
-            max: None,
-            nominal: None,
-            binding: Binding::Out(field),
-            depends_on: deps,
-        });
-    }
-    for (i, (name, field, description)) in [
-        (
-            "recovered",
-            OutputField::Recovered,
-            "the robot is in static balance now (see the recovery criterion)",
-        ),
-        (
-            "fallen",
-            OutputField::Fallen,
-            "the robot has fallen (latched)",
-        ),
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        v.push(Variable {
-            name: name.into(),
-            vr: 1 + i as u32,
-            causality: Causality::Output,
-            variability: Variability::Discrete,
-            initial: Initial::Calculated,
-            start: Start::Boolean(None),
-            unit: "",
-            description: description.into(),
-            min: None,
-            max: None,
-            nominal: None,
-            binding: Binding::Out(field),
-            depends_on: Vec::new(),
-        });
-    }
-    let model = crate::model::Model::new(kind, &defaults).expect("default parameters are valid");
-    for (i, s) in model.states().iter().enumerate() {
-        v.push(Variable {
-            name: format!("state.{}", s.name),
-            vr: VR_STATES + i as u32,
-            causality: Causality::Output,
-            variability: Variability::Continuous,
-            initial: Initial::Calculated,
-            start: Start::Real(None),
-            unit: s.unit,
-            description: s.description.to_string(),
-            min: None,
-            max: None,
-            nominal: None,
-            binding: Binding::State(i),
-            depends_on: Vec::new(),
-        });
-    }
-    v
 }
 
-/// Why a unit rejected a read or write.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum UnitError {
-    /// No variable of that type has this value reference.
-    #[error("unknown {kind} value reference {vr}")]
-    UnknownVr {
-        /// Type name.
-        kind: &'static str,
-        /// The reference.
-        vr: u32,
-    },
-    /// Writing a variable that is not writable now.
-    #[error("variable `{name}` cannot be set {when}")]
-    NotSettable {
-        /// Variable name.
-        name: String,
-        /// In which phase.
-        when: &'static str,
-    },
-    /// A bad parameter value.
-    #[error(transparent)]
-    Param(#[from] ParamError),
-    /// A bad input value.
-    #[error(transparent)]
-    Input(#[from] InputError),
-    /// A bad strategy name.
-    #[error("{0}")]
-    Strategy(String),
-    /// A setup problem at initialisation.
-    #[error(transparent)]
-    Setup(#[from] SetupError),
-    /// A bad initial condition.
-    #[error("initial condition `{name}` = {value} is invalid: must be a finite number in [{min}, {max}]")]
-    Initial {
-        /// Name.
-        name: &'static str,
-        /// Value.
-        value: f64,
-        /// Lowest value allowed.
-        min: f64,
-        /// Highest value allowed.
-        max: f64,
-    },
-}
-
-/// A balance-model unit: configuration plus, after initialisation, the running simulator.
+/// A simulation unit read and written by value reference: what an FMU instance runs.
 ///
-/// The variable table is shared (`Arc`), so cloning a unit, or `clone_from` into an existing one
-/// as FMU state snapshots do, copies only the configuration and the simulator.
-#[derive(Debug, PartialEq)]
-pub struct ModelUnit {
-    /// Which model.
-    pub kind: ModelKind,
-    /// Parameters (applied at initialisation).
-    pub params: Params,
-    /// Initial COM position, m.
-    pub x0: f64,
-    /// Initial COM velocity, m/s.
-    pub xd0: f64,
-    /// The strategy text as set.
-    pub strategy: String,
-    /// Whether a fall ends the run.
-    pub stop_on_fall: bool,
-    /// Inputs as set.
-    pub input: Input,
-    /// The simulator, once initialised.
-    pub sim: Option<Simulator>,
-    variables: Arc<[Variable]>,
-}
+/// Values are accessed through the unit's variable table; `initialized` says whether
+/// initialisation has ended (fixed parameters are then frozen). Snapshots are pointer-free bytes
+/// that restore the unit exactly (`read_snapshot(write_snapshot(u)) == u`).
+pub trait Unit: Clone + PartialEq + std::fmt::Debug + Send + 'static {
+    /// What a table row is bound to.
+    type Binding: Copy + PartialEq + std::fmt::Debug;
+    /// Why a read or write was refused.
+    type Error: std::error::Error + Send + Sync + 'static;
 
-impl Clone for ModelUnit {
-    fn clone(&self) -> Self {
-        Self {
-            kind: self.kind,
-            params: self.params,
-            x0: self.x0,
-            xd0: self.xd0,
-            strategy: self.strategy.clone(),
-            stop_on_fall: self.stop_on_fall,
-            input: self.input,
-            sim: self.sim,
-            variables: Arc::clone(&self.variables),
-        }
-    }
-
-    /// Field by field, reusing the strategy text's buffer: no allocation once it is large enough.
-    fn clone_from(&mut self, source: &Self) {
-        self.kind = source.kind;
-        self.params = source.params;
-        self.x0 = source.x0;
-        self.xd0 = source.xd0;
-        self.strategy.clone_from(&source.strategy);
-        self.stop_on_fall = source.stop_on_fall;
-        self.input = source.input;
-        self.sim = source.sim;
-        if !Arc::ptr_eq(&self.variables, &source.variables) {
-            self.variables = Arc::clone(&source.variables);
-        }
-    }
-}
-
-/// Parses a strategy text into a control mode for `kind`.
-pub fn parse_control(kind: ModelKind, text: &str) -> Result<Control, UnitError> {
-    if text.trim().eq_ignore_ascii_case("external") {
-        return Ok(Control::External);
-    }
-    let set: StrategySet = text
-        .parse()
-        .map_err(|e: crate::strategy::StrategyError| UnitError::Strategy(e.to_string()))?;
-    set.check(kind)
-        .map_err(|e| UnitError::Strategy(e.to_string()))?;
-    Ok(Control::Strategy(set))
-}
-
-impl ModelUnit {
-    /// A unit with every start value of its table.
-    pub fn new(kind: ModelKind) -> Self {
-        let variables: Arc<[Variable]> = model_variables(kind).into();
-        let real_start = |b: Binding| {
-            variables
-                .iter()
-                .find_map(|v| match (&v.start, v.binding == b) {
-                    (Start::Real(Some(x)), true) => Some(*x),
-                    _ => None,
-                })
-        };
-        let strategy = variables
-            .iter()
-            .find_map(|v| match (&v.binding, &v.start) {
-                (Binding::Strategy, Start::String(s)) => Some(s.to_string()),
-                _ => None,
-            })
-            .unwrap_or_else(|| "ankle".into());
-        Self {
-            kind,
-            params: Params::default(),
-            x0: real_start(Binding::X0).unwrap_or(0.0),
-            xd0: real_start(Binding::Xd0).unwrap_or_else(|| default_xd0(kind)),
-            strategy,
-            stop_on_fall: false,
-            input: Input::default(),
-            sim: None,
-            variables,
-        }
-    }
-
-    /// The unit's variable table.
-    pub fn variables(&self) -> &[Variable] {
-        &self.variables
-    }
-
-    fn find(&self, vr: u32, real: bool, boolean: bool) -> Option<&Variable> {
-        self.variables.iter().find(|v| {
-            v.vr == vr
-                && match v.start {
-                    Start::Real(_) => real,
-                    Start::Boolean(_) => boolean,
-                    Start::String(_) => !real && !boolean,
-                }
-        })
-    }
-
-    /// Builds the simulator from the configuration (at the end of initialisation).
-    pub fn initialize(&mut self, t0: f64) -> Result<(), UnitError> {
-        let control = parse_control(self.kind, &self.strategy)?;
-        let mut sim = Simulator::new(self.kind, self.params, control, self.x0, self.xd0, t0)?;
-        sim.set_external(self.input)?;
-        self.sim = Some(sim);
-        Ok(())
-    }
-
-    /// Reads a Real variable.
-    pub fn get_real(&self, vr: u32) -> Result<f64, UnitError> {
-        self.get_real_cached(vr, &mut None)
-    }
-
-    /// Reads several Real variables into `out` (same length as `vrs`, any order, duplicates
-    /// allowed), evaluating the controller and outputs at most once for the whole batch.
-    /// On an unknown reference the values before it are written and the error names it.
-    pub fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), UnitError> {
-        let mut cache = None;
-        for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            *slot = self.get_real_cached(*vr, &mut cache)?;
-        }
-        Ok(())
-    }
-
-    /// The applied input and the outputs now (zero before initialisation).
-    fn now(&self) -> (Input, crate::model::Outputs) {
-        match &self.sim {
-            Some(s) => {
-                let applied = s.input_now();
-                (applied, s.model.outputs(&s.state, &applied))
-            }
-            None => Default::default(),
-        }
-    }
-
-    fn get_real_cached(
-        &self,
-        vr: u32,
-        cache: &mut Option<(Input, crate::model::Outputs)>,
-    ) -> Result<f64, UnitError> {
-        let var = self
-            .find(vr, true, false)
-            .ok_or(UnitError::UnknownVr { kind: "Real", vr })?;
-        let sim = self.sim.as_ref();
-        let (applied, out) = match var.binding {
-            Binding::Out(_) => *cache.get_or_insert_with(|| self.now()),
-            _ => Default::default(),
-        };
-        Ok(match var.binding {
-            Binding::Param(i) => PARAMS[i].get(&self.params),
-            Binding::X0 => self.x0,
-            Binding::Xd0 => self.xd0,
-            Binding::In(f) => match f {
-                InputField::Cop => self.input.cop,
-                InputField::TauW => self.input.tau_w,
-                InputField::Zdd => self.input.zdd,
-                InputField::Push => self.input.push,
-            },
-            Binding::Out(f) => match f {
-                OutputField::X => out.x,
-                OutputField::Xd => out.xd,
-                OutputField::Z => out.z,
-                OutputField::Zd => out.zd,
-                OutputField::Zmp => out.zmp,
-                OutputField::Cp => out.cp,
-                OutputField::Cmp => out.cmp,
-                OutputField::ThetaW => out.theta_w,
-                OutputField::ThetaWDot => out.theta_w_dot,
-                OutputField::AppliedCop => applied.cop,
-                OutputField::AppliedTau => applied.tau_w,
-                OutputField::AppliedZdd => applied.zdd,
-                OutputField::Recovered | OutputField::Fallen => 0.0,
-            },
-            Binding::State(i) => sim.map_or(0.0, |s| s.state[i]),
-            Binding::Strategy | Binding::StopOnFall => 0.0,
-        })
-    }
-
+    /// Which unit this is.
+    fn kind(&self) -> UnitKind;
+    /// The variable table.
+    fn variables(&self) -> &[Variable<Self::Binding>];
+    /// Reads Real variables into `out` (same length as `vrs`; any order, duplicates allowed).
+    fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), Self::Error>;
+    /// Reads an Integer variable.
+    fn get_integer(&self, vr: u32) -> Result<i32, Self::Error>;
     /// Reads a Boolean variable.
-    pub fn get_boolean(&self, vr: u32) -> Result<bool, UnitError> {
-        let var = self.find(vr, false, true).ok_or(UnitError::UnknownVr {
-            kind: "Boolean",
-            vr,
-        })?;
-        let m = self.sim.as_ref().map(|s| s.monitor);
-        Ok(match var.binding {
-            Binding::StopOnFall => self.stop_on_fall,
-            Binding::Out(OutputField::Recovered) => m.is_some_and(|m| m.at_rest),
-            Binding::Out(OutputField::Fallen) => m.is_some_and(|m| m.fallen()),
-            _ => false,
-        })
-    }
-
+    fn get_boolean(&self, vr: u32) -> Result<bool, Self::Error>;
     /// Reads a String variable.
-    pub fn get_string(&self, vr: u32) -> Result<&str, UnitError> {
-        let var = self
-            .find(vr, false, false)
-            .ok_or(UnitError::UnknownVr { kind: "String", vr })?;
-        match var.binding {
-            Binding::Strategy => Ok(&self.strategy),
-            _ => Err(UnitError::UnknownVr { kind: "String", vr }),
-        }
-    }
-
-    fn check_settable(&self, var: &Variable, initialized: bool) -> Result<(), UnitError> {
-        let ok = match var.causality {
-            Causality::Input => true,
-            Causality::Parameter => !initialized || var.variability == Variability::Tunable,
-            Causality::Output => false,
-        };
-        if ok {
-            Ok(())
-        } else {
-            Err(UnitError::NotSettable {
-                name: var.name.clone(),
-                when: if var.causality == Causality::Output {
-                    "(it is an output)"
-                } else {
-                    "after initialisation (it is fixed)"
-                },
-            })
-        }
-    }
-
-    /// Writes a Real variable; `initialized` says whether initialisation has ended.
-    pub fn set_real(&mut self, vr: u32, value: f64, initialized: bool) -> Result<(), UnitError> {
-        let var = self
-            .find(vr, true, false)
-            .ok_or(UnitError::UnknownVr { kind: "Real", vr })?
-            .clone();
-        self.check_settable(&var, initialized)?;
-        match var.binding {
-            Binding::Param(i) => {
-                PARAMS[i].check(value)?;
-                self.params.set(PARAMS[i].name, value)?;
-            }
-            Binding::X0 | Binding::Xd0 => {
-                let name = if var.binding == Binding::X0 {
-                    "init.x0"
-                } else {
-                    "init.xd0"
-                };
-                let in_range =
-                    var.min.is_none_or(|lo| value >= lo) && var.max.is_none_or(|hi| value <= hi);
-                if !value.is_finite() || !in_range {
-                    return Err(UnitError::Initial {
-                        name,
-                        value,
-                        min: var.min.unwrap_or(f64::NEG_INFINITY),
-                        max: var.max.unwrap_or(f64::INFINITY),
-                    });
-                }
-                if var.binding == Binding::X0 {
-                    self.x0 = value;
-                } else {
-                    self.xd0 = value;
-                }
-            }
-            Binding::In(f) => {
-                let mut u = self.input;
-                match f {
-                    InputField::Cop => u.cop = value,
-                    InputField::TauW => u.tau_w = value,
-                    InputField::Zdd => u.zdd = value,
-                    InputField::Push => u.push = value,
-                }
-                if !value.is_finite() {
-                    return Err(InputError {
-                        name: var_static_name(f),
-                        value,
-                    }
-                    .into());
-                }
-                self.input = u;
-                if let Some(sim) = self.sim.as_mut() {
-                    sim.set_external(u)?;
-                }
-            }
-            _ => return Err(UnitError::UnknownVr { kind: "Real", vr }),
-        }
-        Ok(())
-    }
-
+    fn get_string(&self, vr: u32) -> Result<&str, Self::Error>;
+    /// Writes a Real variable.
+    fn set_real(&mut self, vr: u32, value: f64, initialized: bool) -> Result<(), Self::Error>;
+    /// Writes an Integer variable.
+    fn set_integer(&mut self, vr: u32, value: i32, initialized: bool) -> Result<(), Self::Error>;
     /// Writes a Boolean variable.
-    pub fn set_boolean(
-        &mut self,
-        vr: u32,
-        value: bool,
-        initialized: bool,
-    ) -> Result<(), UnitError> {
-        let var = self
-            .find(vr, false, true)
-            .ok_or(UnitError::UnknownVr {
-                kind: "Boolean",
-                vr,
-            })?
-            .clone();
-        self.check_settable(&var, initialized)?;
-        match var.binding {
-            Binding::StopOnFall => self.stop_on_fall = value,
-            _ => {
-                return Err(UnitError::UnknownVr {
-                    kind: "Boolean",
-                    vr,
-                })
-            }
-        }
+    fn set_boolean(&mut self, vr: u32, value: bool, initialized: bool) -> Result<(), Self::Error>;
+    /// Writes a String variable.
+    fn set_string(&mut self, vr: u32, value: &str, initialized: bool) -> Result<(), Self::Error>;
+    /// Builds the running simulation from the configuration at time `t0` (s).
+    fn initialize(&mut self, t0: f64) -> Result<(), Self::Error>;
+    /// Whether [`Unit::initialize`] has built the simulation.
+    fn is_initialized(&self) -> bool;
+    /// Brings outputs up to date with inputs set since the last step (direct feedthrough);
+    /// called before outputs are read. The default has nothing to do.
+    fn refresh(&mut self) -> Result<(), Self::Error> {
         Ok(())
     }
-
-    /// Writes a String variable (the strategy is checked against the model here).
-    pub fn set_string(&mut self, vr: u32, value: &str, initialized: bool) -> Result<(), UnitError> {
-        let var = self
-            .find(vr, false, false)
-            .ok_or(UnitError::UnknownVr { kind: "String", vr })?
-            .clone();
-        self.check_settable(&var, initialized)?;
-        match var.binding {
-            Binding::Strategy => {
-                parse_control(self.kind, value)?;
-                self.strategy = value.to_string();
-            }
-            _ => return Err(UnitError::UnknownVr { kind: "String", vr }),
-        }
-        Ok(())
-    }
-
-    /// Whether the run has fallen.
-    pub fn fallen(&self) -> bool {
-        self.sim
-            .as_ref()
-            .is_some_and(|s| matches!(s.monitor.outcome, Outcome::Fallen { .. }))
-    }
-}
-
-fn var_static_name(f: InputField) -> &'static str {
-    match f {
-        InputField::Cop => "input.cop",
-        InputField::TauW => "input.tau_w",
-        InputField::Zdd => "input.zdd",
-        InputField::Push => "input.push",
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn tables_have_unique_names_and_typed_vrs() {
-        for kind in ModelKind::ALL {
-            let vars = model_variables(kind);
-            let mut names: Vec<&str> = vars.iter().map(|v| v.name.as_str()).collect();
-            names.sort();
-            names.dedup();
-            assert_eq!(names.len(), vars.len(), "{kind}");
-            let mut vrs: Vec<(u8, u32)> = vars
-                .iter()
-                .map(|v| {
-                    (
-                        match v.start {
-                            Start::Real(_) => 0,
-                            Start::Boolean(_) => 1,
-                            Start::String(_) => 2,
-                        },
-                        v.vr,
-                    )
-                })
-                .collect();
-            vrs.sort();
-            vrs.dedup();
-            assert_eq!(vrs.len(), vars.len(), "{kind}");
-        }
-    }
-
-    #[test]
-    fn unit_rejects_bad_writes_by_name() {
-        let mut u = ModelUnit::new(ModelKind::Lipm);
-        assert!(u
-            .set_real(0, -1.0, false)
-            .unwrap_err()
-            .to_string()
-            .contains("robot.m_c"));
-        assert!(matches!(
-            u.set_real(9999, 1.0, false),
-            Err(UnitError::UnknownVr { .. })
-        ));
-        assert!(u.set_string(0, "ankle+hip", false).is_err());
-        u.initialize(0.0).unwrap();
-        assert!(matches!(
-            u.set_real(0, 8.0, true),
-            Err(UnitError::NotSettable { .. })
-        ));
-        assert!(u.set_real(103, f64::NAN, true).is_err());
-        u.set_real(103, 5.0, true).unwrap();
-        assert!(u.get_real(200).unwrap().is_finite());
-    }
+    /// Advances by `h` s (positive, finite).
+    fn do_step(&mut self, h: f64) -> Result<StepReport, Self::Error>;
+    /// Back to the start values, not initialised.
+    fn reset(&mut self);
+    /// Appends the unit's configuration, inputs and simulation state as bytes.
+    fn write_snapshot(&self, out: &mut Vec<u8>);
+    /// A unit of this kind restored from [`Unit::write_snapshot`] bytes, every value checked;
+    /// `self` supplies the variable table.
+    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String>;
 }

@@ -72,7 +72,7 @@ fn single_fmu_system_matches_the_core_library_bit_for_bit() {
             let expected = match var.start {
                 Start::Real(_) => unit.get_real(var.vr).unwrap(),
                 Start::Boolean(_) => f64::from(u8::from(unit.get_boolean(var.vr).unwrap())),
-                Start::String(_) => continue,
+                Start::String(_) | Start::Integer(_) => continue,
             };
             assert_eq!(
                 row[col].to_bits(),

@@ -233,19 +233,7 @@ fn engine_variables_have_unique_names_and_typed_references() {
     names.sort();
     names.dedup();
     assert_eq!(names.len(), vars.len());
-    let mut vrs: Vec<(u8, u32)> = vars
-        .iter()
-        .map(|v| {
-            (
-                match v.start {
-                    Start::Real(_) => 0,
-                    Start::Boolean(_) => 1,
-                    _ => 2,
-                },
-                v.vr,
-            )
-        })
-        .collect();
+    let mut vrs: Vec<(u8, u32)> = vars.iter().map(|v| (v.var_type() as u8, v.vr)).collect();
     vrs.sort();
     vrs.dedup();
     assert_eq!(vrs.len(), vars.len());

@@ -243,7 +243,7 @@ pub unsafe extern "C" fn fmi2GetReal(
     }
 }
 
-/// `fmi2GetInteger`: there are no Integer variables.
+/// `fmi2GetInteger` (the walking engine's codes and counters; the models have none).
 ///
 /// # Safety
 /// `vr` and `value` point to `nvr` elements (if `nvr > 0`).
@@ -258,8 +258,8 @@ pub unsafe extern "C" fn fmi2GetInteger(
     unsafe {
         with_instance(c, Call::GetInteger, |i| {
             let vrs = slice(vr, nvr, "vr")?;
-            slice_mut(value, nvr, "value")?;
-            i.no_integers(vrs)
+            let out = slice_mut(value, nvr, "value")?;
+            i.get_integer(vrs, out)
         })
     }
 }
@@ -327,7 +327,7 @@ pub unsafe extern "C" fn fmi2SetReal(
     }
 }
 
-/// `fmi2SetInteger`: there are no Integer variables.
+/// `fmi2SetInteger` (the walking engine's `estimator.seed`; the models have none).
 ///
 /// # Safety
 /// `vr` and `value` point to `nvr` elements (if `nvr > 0`).
@@ -342,8 +342,8 @@ pub unsafe extern "C" fn fmi2SetInteger(
     unsafe {
         with_instance(c, Call::SetInteger, |i| {
             let vrs = slice(vr, nvr, "vr")?;
-            slice(value, nvr, "value")?;
-            i.no_integers(vrs)
+            let values = slice(value, nvr, "value")?;
+            i.set_integer(vrs, values)
         })
     }
 }

@@ -9,10 +9,9 @@
 use std::ffi::{c_char, CString};
 use std::path::PathBuf;
 
-use ipm::model::ModelKind;
-use ipm::run::{FallReason, Outcome as RunOutcome};
-use ipm::unit::{Causality, ModelUnit, Start, UnitError};
+use ipm::unit::{StepEnd, UnitKind, VarType};
 
+use crate::any_unit::AnyUnit;
 use crate::logger::{c_text, Category, Level, Logger};
 use crate::machine::Machine;
 use crate::resource::resource_dir;
@@ -38,12 +37,6 @@ pub enum Status {
 /// and returns `fmi2Error`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Failure(pub String);
-
-impl From<UnitError> for Failure {
-    fn from(e: UnitError) -> Self {
-        Failure(e.to_string())
-    }
-}
 
 /// Shorthand for a [`Failure`] with a formatted message.
 macro_rules! fail {
@@ -75,7 +68,7 @@ pub struct InstantiateArgs<'a> {
 pub struct Instance {
     /// [`INSTANCE_TAG`] while alive; first, so the boundary can check it cheaply.
     tag: u64,
-    kind: ModelKind,
+    kind: UnitKind,
     guid_hash: [u8; 32],
     logger: Logger,
     resources: Option<PathBuf>,
@@ -115,15 +108,15 @@ impl Instance {
                 args.fmu_type
             ));
         }
-        let Some(kind) = ipm::fmu_package::model_for_guid(args.guid) else {
+        let Some(kind) = ipm::fmu_package::unit_for_guid(args.guid) else {
             return Err(format!(
-                "fmi2Instantiate: GUID \"{}\" matches none of the models of this binary ({}): the modelDescription.xml and the binary come from different builds",
+                "fmi2Instantiate: GUID \"{}\" matches none of the units of this binary ({}): the modelDescription.xml and the binary come from different builds",
                 args.guid,
-                ModelKind::ALL.map(|k| k.display_name()).join(", ")
+                UnitKind::ALL.map(|k| k.identifier()).join(", ")
             ));
         };
         let logger = Logger::new(args.logger, args.environment, args.name, args.logging_on);
-        let run = RunState::new(ModelUnit::new(kind));
+        let run = RunState::new(AnyUnit::new(kind));
         let instance = Box::new(Instance {
             tag: INSTANCE_TAG,
             kind,
@@ -140,7 +133,7 @@ impl Instance {
                 Level::Trace,
                 &format!(
                     "fmi2Instantiate: {} instance \"{}\", resources {:?}",
-                    kind.display_name(),
+                    kind.identifier(),
                     args.name,
                     instance.resources
                 ),
@@ -254,19 +247,26 @@ impl Instance {
         Ok(Status::Ok)
     }
 
-    /// Builds the simulator from the configuration if it changed (initialisation mode).
+    /// Builds the simulation from the configuration if it changed (initialisation mode).
     fn refresh_simulator(&mut self) -> Result<(), Failure> {
-        if self.run.dirty || self.run.unit.sim.is_none() {
+        if self.run.dirty || !self.run.unit.is_initialized() {
             self.run.unit.initialize(self.run.start_time)?;
             self.run.dirty = false;
         }
         Ok(())
     }
 
-    /// In initialisation mode, outputs are computed from the configuration as it is now.
-    fn prepare_outputs(&mut self, wants_output: bool) -> Result<(), Failure> {
-        if self.run.machine == Machine::InitializationMode && wants_output {
+    /// Before outputs of type `t` are read: in initialisation mode they are computed from the
+    /// configuration as it is now; later, inputs set since the last step are sent to the unit
+    /// (direct feedthrough).
+    fn prepare_outputs(&mut self, t: VarType, vrs: &[u32]) -> Result<(), Failure> {
+        if !vrs.iter().any(|vr| self.run.unit.is_output(t, *vr)) {
+            return Ok(());
+        }
+        if self.run.machine == Machine::InitializationMode {
             self.refresh_simulator()?;
+        } else if self.run.unit.is_initialized() {
+            self.run.unit.refresh()?;
         }
         Ok(())
     }
@@ -300,33 +300,25 @@ impl Instance {
         Ok(Status::Ok)
     }
 
-    fn is_output(&self, vr: u32, real: bool) -> bool {
-        self.run.unit.variables().iter().any(|v| {
-            v.vr == vr
-                && v.causality == Causality::Output
-                && matches!(
-                    (&v.start, real),
-                    (Start::Real(_), true) | (Start::Boolean(_), false)
-                )
-        })
-    }
-
     /// `fmi2GetReal`.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Outcome {
-        if self.run.machine == Machine::InitializationMode {
-            let wants = vrs.iter().any(|vr| self.is_output(*vr, true));
-            self.prepare_outputs(wants)?;
-        }
+        self.prepare_outputs(VarType::Real, vrs)?;
         self.run.unit.get_reals(vrs, out)?;
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2GetInteger`.
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Outcome {
+        self.prepare_outputs(VarType::Integer, vrs)?;
+        for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            *slot = self.run.unit.get_integer(*vr)?;
+        }
         Ok(Status::Ok)
     }
 
     /// `fmi2GetBoolean`.
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Outcome {
-        if self.run.machine == Machine::InitializationMode {
-            let wants = vrs.iter().any(|vr| self.is_output(*vr, false));
-            self.prepare_outputs(wants)?;
-        }
+        self.prepare_outputs(VarType::Boolean, vrs)?;
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
             *slot = i32::from(self.run.unit.get_boolean(*vr)?);
         }
@@ -335,6 +327,7 @@ impl Instance {
 
     /// `fmi2GetString`: the pointers stay valid until the next call on this instance.
     pub fn get_string(&mut self, vrs: &[u32], out: &mut [*const c_char]) -> Outcome {
+        self.prepare_outputs(VarType::String, vrs)?;
         self.strings.clear();
         for vr in vrs {
             let text = c_text(self.run.unit.get_string(*vr)?);
@@ -344,18 +337,6 @@ impl Instance {
             *slot = text.as_ptr();
         }
         Ok(Status::Ok)
-    }
-
-    /// `fmi2GetInteger` / `fmi2SetInteger`: the models have no Integer variables.
-    pub fn no_integers(&self, vrs: &[u32]) -> Outcome {
-        match vrs.first() {
-            Some(vr) => Err(UnitError::UnknownVr {
-                kind: "Integer",
-                vr: *vr,
-            }
-            .into()),
-            None => Ok(Status::Ok),
-        }
     }
 
     fn after_set(&mut self) {
@@ -370,6 +351,16 @@ impl Instance {
         let initialized = self.run.machine.initialized();
         for (vr, v) in vrs.iter().zip(values) {
             self.run.unit.set_real(*vr, *v, initialized)?;
+        }
+        self.after_set();
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2SetInteger`.
+    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
+        let initialized = self.run.machine.initialized();
+        for (vr, v) in vrs.iter().zip(values) {
+            self.run.unit.set_integer(*vr, *v, initialized)?;
         }
         self.after_set();
         Ok(Status::Ok)
@@ -395,9 +386,9 @@ impl Instance {
         Ok(Status::Ok)
     }
 
-    /// `fmi2DoStep`: integrates exactly over `[t, t + h]` (whole RK4 steps plus at most one
-    /// partial step). A fall with `stop_on_fall`, or a state that is no longer finite, ends the
-    /// step at the instant of the fall with `fmi2Discard`. Allocation-free unless it logs.
+    /// `fmi2DoStep`: advances the unit exactly over `[t, t + h]`. A fall with `stop_on_fall`,
+    /// or a state that is no longer finite, ends the step at the instant of the fall with
+    /// `fmi2Discard`. Allocation-free unless it logs.
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
         if !valid_step(h) {
             return Err(fail!(
@@ -418,67 +409,38 @@ impl Instance {
                 ));
             }
         }
-        let stop_on_fall = self.run.unit.stop_on_fall;
-        let Some(sim) = self.run.unit.sim.as_mut() else {
-            return Err(fail!("no simulator after initialisation (internal error)"));
-        };
-        let ends_run = |reason: FallReason| stop_on_fall || reason == FallReason::NotFinite;
-        if let RunOutcome::Fallen { time, reason } = sim.monitor.outcome {
-            if ends_run(reason) {
-                self.run.terminated = true;
-                self.run.machine = Machine::StepFailed;
-                let message = format!(
-                    "fmi2DoStep: the robot fell at {time} s ({}) before this step; stop_on_fall ends the run (fmi2Terminated, last successful time {t} s)",
-                    reason.as_str()
-                );
-                self.logger.log(Level::Discard, &message);
-                return Ok(Status::Discard);
-            }
-        }
-        let before = *sim;
-        sim.advance(h);
-        let fell = !before.monitor.fallen() && sim.monitor.fallen();
-        if let (
-            true,
-            RunOutcome::Fallen {
-                time: fall_time,
-                reason,
-            },
-        ) = (fell, sim.monitor.outcome)
+        let report = self.run.unit.do_step(h)?;
+        if let StepEnd::Ended {
+            elapsed,
+            fall_time,
+            reason,
+            earlier,
+        } = report.end
         {
-            if ends_run(reason) {
-                if fall_time < sim.time() {
-                    // Fell at an inner step: replay whole steps up to it (bit-identical to the
-                    // run that detected it), so outputs and the time are those of the fall.
-                    let dt = before.params.dt;
-                    let n = ((fall_time - before.time()) / dt).round().max(0.0) as u64;
-                    *sim = before;
-                    for _ in 0..n {
-                        sim.advance(dt);
-                    }
-                }
-                let reached = t + (sim.time() - before.time());
-                self.run.time = reached;
-                self.run.terminated = true;
-                self.run.machine = Machine::StepFailed;
-                let message = format!(
-                    "fmi2DoStep: the robot fell at {reached} s ({}); stop_on_fall ends the run: fmi2Discard, fmi2Terminated true, fmi2LastSuccessfulTime {reached} s",
-                    reason.as_str()
-                );
-                self.logger.log(Level::Discard, &message);
-                return Ok(Status::Discard);
-            }
+            let reached = t + elapsed;
+            self.run.time = reached;
+            self.run.terminated = true;
+            self.run.machine = Machine::StepFailed;
+            let message = if earlier {
+                format!(
+                    "fmi2DoStep: the robot fell at {fall_time} s ({reason}) before this step; stop_on_fall ends the run (fmi2Terminated, last successful time {t} s)"
+                )
+            } else {
+                format!(
+                    "fmi2DoStep: the robot fell at {reached} s ({reason}); stop_on_fall ends the run: fmi2Discard, fmi2Terminated true, fmi2LastSuccessfulTime {reached} s"
+                )
+            };
+            self.logger.log(Level::Discard, &message);
+            return Ok(Status::Discard);
         }
         if self.logger.wants(Level::Event) {
-            let recovered = matches!(sim.monitor.outcome, RunOutcome::Recovered { .. })
-                && !matches!(before.monitor.outcome, RunOutcome::Recovered { .. });
-            if let (true, RunOutcome::Fallen { time, reason }) = (fell, sim.monitor.outcome) {
+            if let Some((time, reason)) = report.fell {
                 self.logger.log(
                     Level::Event,
-                    &format!("the robot fell at {time} s ({})", reason.as_str()),
+                    &format!("the robot fell at {time} s ({reason})"),
                 );
             }
-            if let (true, RunOutcome::Recovered { time }) = (recovered, sim.monitor.outcome) {
+            if let Some(time) = report.recovered {
                 self.logger.log(
                     Level::Event,
                     &format!("the robot recovered (static balance) at {time} s"),
@@ -562,15 +524,23 @@ impl Instance {
         self.snapshots.len()
     }
 
-    /// The value reference of the Real variable bound to `binding`.
+    /// The value reference of the model unit's Real variable bound to `binding`.
     #[cfg(test)]
     pub fn real_vr(&self, binding: ipm::unit::Binding) -> Option<u32> {
-        self.run
-            .unit
-            .variables()
-            .iter()
-            .find(|v| v.binding == binding && matches!(v.start, Start::Real(_)))
-            .map(|v| v.vr)
+        self.model_vr(binding, VarType::Real)
+    }
+
+    /// The value reference of the model unit's variable of type `t` bound to `binding`.
+    #[cfg(test)]
+    pub fn model_vr(&self, binding: ipm::unit::Binding, t: VarType) -> Option<u32> {
+        match &self.run.unit {
+            AnyUnit::Model(u) => u
+                .variables()
+                .iter()
+                .find(|v| v.binding == binding && v.var_type() == t)
+                .map(|v| v.vr),
+            AnyUnit::Engine(_) => None,
+        }
     }
 }
 
@@ -581,6 +551,7 @@ fn unknown_state(handle: usize) -> Failure {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ipm::model::ModelKind;
     use ipm::unit::{Binding, OutputField};
 
     fn lipm() -> Box<Instance> {
@@ -674,13 +645,7 @@ mod tests {
         assert_eq!(i.do_step(0.0, 1.0), Ok(Status::Discard));
         let t = i.last_successful_time();
         assert!(t > 0.0 && t < 1.0, "{t}");
-        let fallen = i
-            .run
-            .unit
-            .variables()
-            .iter()
-            .find(|v| v.binding == Binding::Out(OutputField::Fallen))
-            .map(|v| v.vr);
+        let fallen = i.model_vr(Binding::Out(OutputField::Fallen), VarType::Boolean);
         let mut out = [0];
         i.get_boolean(&[fallen.unwrap_or(0)], &mut out).ok();
         assert_eq!(out, [1]);

@@ -6,8 +6,7 @@
 //! snapshots that the instance owns; they are only ever compared, never dereferenced, so a
 //! foreign or stale pointer is rejected instead of read.
 
-use ipm::unit::ModelUnit;
-
+use crate::any_unit::AnyUnit;
 use crate::machine::Machine;
 
 /// The dynamic state of an instance: everything `fmi2Reset` resets and an FMU state restores.
@@ -27,13 +26,13 @@ pub struct RunState {
     pub terminated: bool,
     /// The configuration changed since the simulator was built (initialisation mode).
     pub dirty: bool,
-    /// Configuration, inputs and (once initialised) the simulator.
-    pub unit: ModelUnit,
+    /// Configuration, inputs and (once initialised) the simulation.
+    pub unit: AnyUnit,
 }
 
 impl RunState {
     /// The state right after `fmi2Instantiate`: start values everywhere.
-    pub fn new(unit: ModelUnit) -> Self {
+    pub fn new(unit: AnyUnit) -> Self {
         Self {
             machine: Machine::Instantiated,
             start_time: 0.0,
@@ -74,7 +73,7 @@ impl Clone for RunState {
         self.time = *time;
         self.terminated = *terminated;
         self.dirty = *dirty;
-        self.unit.clone_from(unit);
+        self.unit.clone_from_unit(unit);
     }
 }
 
@@ -145,12 +144,17 @@ impl Snapshots {
 mod tests {
     use super::*;
     use ipm::model::ModelKind;
+    use ipm::unit::{ModelUnit, UnitKind};
+
+    fn model(kind: ModelKind) -> AnyUnit {
+        AnyUnit::new(UnitKind::Model(kind))
+    }
 
     #[test]
     fn handles_are_only_compared_and_die_with_remove() {
         let mut s = Snapshots::default();
-        let a = s.add(RunState::new(ModelUnit::new(ModelKind::Lipm)));
-        let b = s.add(RunState::new(ModelUnit::new(ModelKind::Lipm)));
+        let a = s.add(RunState::new(model(ModelKind::Lipm)));
+        let b = s.add(RunState::new(AnyUnit::new(UnitKind::WalkingEngine)));
         assert_ne!(a, b);
         assert!(s.get(a).is_some() && s.get_mut(b).is_some());
         assert!(s.get(a + 8).is_none());
@@ -168,12 +172,16 @@ mod tests {
         let src = RunState {
             time: 0.5,
             machine: Machine::StepComplete,
-            ..RunState::new(unit)
+            ..RunState::new(AnyUnit::Model(unit))
         };
-        let mut dst = RunState::new(ModelUnit::new(ModelKind::Lippfm));
+        let mut dst = RunState::new(model(ModelKind::Lippfm));
         dst.clone_from(&src);
         assert_eq!(dst.unit, src.unit);
         assert_eq!(dst.time.to_bits(), src.time.to_bits());
         assert_eq!(dst.machine, Machine::StepComplete);
+        // Across unit kinds the copy replaces the unit.
+        let mut other = RunState::new(AnyUnit::new(UnitKind::WalkingEngine));
+        other.clone_from(&src);
+        assert_eq!(other.unit, src.unit);
     }
 }

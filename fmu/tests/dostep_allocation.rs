@@ -6,7 +6,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::ffi::{c_void, CString};
 
-use ipm::model::ModelKind;
+use ipm::unit::{Causality, UnitKind, VarType, Variable};
 use ipm_fmu::exports::*;
 use ipm_fmu::types::*;
 
@@ -44,11 +44,18 @@ fn allocations_in(f: impl FnOnce()) -> usize {
     COUNT.with(Cell::get)
 }
 
+fn real_outputs<B>(vars: &[Variable<B>]) -> Vec<u32> {
+    vars.iter()
+        .filter(|v| v.causality == Causality::Output && v.var_type() == VarType::Real)
+        .map(|v| v.vr)
+        .collect()
+}
+
 #[test]
 fn stepping_reading_and_state_overwrite_do_not_allocate() {
     // The probe itself sees allocations.
     assert!(allocations_in(|| drop(std::hint::black_box(vec![1u8; 8]))) >= 1);
-    for kind in ModelKind::ALL {
+    for kind in UnitKind::ALL {
         let guid = CString::new(ipm::fmu_package::guid(kind)).expect("guid");
         let callbacks = Fmi2CallbackFunctions {
             logger: None,
@@ -70,17 +77,24 @@ fn stepping_reading_and_state_overwrite_do_not_allocate() {
                 0,
             );
             assert!(!c.is_null(), "{kind}");
+            if kind == UnitKind::WalkingEngine {
+                // Walking, not standing: planner, preview, swing and IK all run.
+                let vars = ipm::engine::unit::engine_variables();
+                let vr = |name: &str| vars.iter().find(|v| v.name == name).map(|v| v.vr);
+                let (vx, go) = (
+                    vr("command.vx").unwrap_or(0),
+                    vr("command.start").unwrap_or(0),
+                );
+                assert_eq!(fmi2SetReal(c, &vx, 1, &0.1), FMI2_OK);
+                assert_eq!(fmi2SetBoolean(c, &go, 1, &1), FMI2_OK);
+            }
             assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 1, 10.0), FMI2_OK);
             assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
             assert_eq!(fmi2ExitInitializationMode(c), FMI2_OK);
-            let vrs: Vec<u32> = ipm::unit::model_variables(kind)
-                .iter()
-                .filter(|v| {
-                    v.causality == ipm::unit::Causality::Output
-                        && matches!(v.start, ipm::unit::Start::Real(_))
-                })
-                .map(|v| v.vr)
-                .collect();
+            let vrs: Vec<u32> = match kind {
+                UnitKind::Model(k) => real_outputs(&ipm::unit::model_variables(k)),
+                UnitKind::WalkingEngine => real_outputs(&ipm::engine::unit::engine_variables()),
+            };
             let mut out = vec![0.0; vrs.len()];
             let mut state: *mut c_void = std::ptr::null_mut();
             assert_eq!(fmi2GetFMUstate(c, &mut state), FMI2_OK);

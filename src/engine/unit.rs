@@ -1,29 +1,38 @@
 //! The walking engine's variable table and a unit that reads and writes a running engine by
 //! value reference, in the style of [`crate::unit`] (FMI 2.0 vocabulary, no FMI calls).
 //!
-//! Reuses [`Causality`], [`Variability`], [`Initial`] and [`Start`] from [`crate::unit`]; a row is
-//! an [`EngineVariable`] (the core `Variable` is tied to the model unit's `Binding`). Value
-//! references are scoped per type. Real: core parameters 0.., engine settings 50.., command
-//! and push inputs 100.., external-plant inputs 130.., outputs 200... Boolean: parameter 0,
-//! inputs 10.., outputs 20... String: parameters 0.., outputs 10...
+//! A row is a [`crate::unit::Variable`] with an [`EngineBinding`] ([`EngineVariable`]); the unit
+//! implements [`crate::unit::Unit`], so the FMU, its description and its GUID treat it exactly as
+//! a balance-model unit. Value references are scoped per type. Real: core parameters 0.., engine
+//! settings 50.., command and push inputs 100.., external-plant inputs 130.., outputs 200...
+//! Integer: parameter 0, outputs 10... Boolean: parameters 0.., inputs 10.., outputs 20...
+//! String: parameters 0.., outputs 10...
 //!
 //! Commands: `command.start` / `command.stop` act on a rising edge; `command.vx`, `command.vy`
 //! (m/s), `command.t_ss`, `command.t_ds` (s) form a walking command whenever one of them changes
 //! (checked against the limits; clamps are logged and counted in `clamp.count`).
 //! With `engine.plant = external` the `plant.*` inputs carry the plant state and the `cmd.*`
 //! outputs (direct feedthrough) the CoP and torques to apply; with `internal` they are ignored.
+//! Inputs reach the engine lazily: [`EngineUnit::refresh`] (before outputs are read) or the next
+//! step sends whatever changed, so outputs read after setting inputs reflect them.
+//! `stop_on_fall` ends the run at a fall as for the model units.
 
 use std::sync::Arc;
 
+mod snapshot;
+
 use super::config::{ConfigError, EngineConfig, PlantKind};
 use super::controller::Command;
-use super::engine::{EngineError, WalkingEngine};
+use super::engine::{EngineError, EngineOutputs, WalkingEngine};
 use super::footsteps::Step;
 use super::plant::PlantState;
 use super::recovery::RecoverySet;
 use crate::model::ModelKind;
 use crate::params::{ParamError, Params, PARAMS};
-use crate::unit::{Causality, Initial, Start, Variability};
+use crate::unit::{
+    find_variable, settable, Causality, Initial, Start, StepEnd, StepReport, Unit, UnitKind,
+    VarType, Variability, Variable,
+};
 
 /// An engine setting with a Real value.
 #[derive(Debug, Clone, Copy)]
@@ -158,6 +167,11 @@ pub enum RealOutput {
     CmdAnchor(usize),
     /// Joint angle: leg index, joint index (hip roll, hip pitch, knee, ankle pitch, ankle roll).
     Joint(usize, usize),
+}
+
+/// Integer outputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IntOutput {
     /// State code.
     StateCode,
     /// Strategy code.
@@ -185,8 +199,10 @@ pub enum EngineBinding {
     PlantMode,
     /// `estimator.enabled` (Boolean parameter).
     Estimator,
-    /// `estimator.seed` (Real parameter holding an integer).
+    /// `estimator.seed` (Integer parameter).
     Seed,
+    /// `stop_on_fall` (Boolean parameter).
+    StopOnFall,
     /// A Real input.
     In(RealInput),
     /// `command.start` (Boolean input, rising edge).
@@ -195,6 +211,8 @@ pub enum EngineBinding {
     Stop,
     /// A Real output.
     Out(RealOutput),
+    /// An Integer output.
+    IntOut(IntOutput),
     /// `state` (String output).
     StateName,
     /// `strategy` (String output).
@@ -207,35 +225,8 @@ pub enum EngineBinding {
     Reachable(usize),
 }
 
-/// One row of the engine's variable table (the fields of [`crate::unit::Variable`] with an
-/// engine binding).
-#[derive(Debug, Clone, PartialEq)]
-pub struct EngineVariable {
-    /// Structured name.
-    pub name: String,
-    /// Value reference, unique per type.
-    pub vr: u32,
-    /// Causality.
-    pub causality: Causality,
-    /// Variability.
-    pub variability: Variability,
-    /// Initial.
-    pub initial: Initial,
-    /// Type and start value.
-    pub start: Start,
-    /// Unit symbol.
-    pub unit: &'static str,
-    /// Description.
-    pub description: String,
-    /// Lower bound, where meaningful.
-    pub min: Option<f64>,
-    /// Upper bound, where meaningful.
-    pub max: Option<f64>,
-    /// Binding.
-    pub binding: EngineBinding,
-    /// Real inputs an output depends on directly (value references).
-    pub depends_on: Vec<u32>,
-}
+/// One row of the engine's variable table.
+pub type EngineVariable = Variable<EngineBinding>;
 
 const VR_CONFIG: u32 = 50;
 const VR_INPUTS: u32 = 100;
@@ -331,6 +322,7 @@ fn row(
         description,
         min: None,
         max: None,
+        nominal: None,
         binding,
         depends_on: Vec::new(),
     }
@@ -370,24 +362,27 @@ pub fn engine_variables() -> Vec<EngineVariable> {
             EngineBinding::Config(i),
         ));
     }
-    v.push(row(
+    let mut seed = row(
         "estimator.seed".into(),
-        VR_CONFIG + CONFIG_REALS.len() as u32,
+        0,
         Parameter,
         Fixed,
-        Start::Real(Some(c.noise_seed as f64)),
+        Start::Integer(Some(i32::try_from(c.noise_seed).unwrap_or(i32::MAX))),
         "",
-        "seed of the sensor noise (an integer)".into(),
+        "seed of the sensor noise".into(),
         EngineBinding::Seed,
-    ));
+    );
+    seed.min = Some(0.0);
+    seed.max = Some(f64::from(i32::MAX));
+    v.push(seed);
     v.push(row(
         "engine.model".into(),
         0,
         Parameter,
         Fixed,
-        Start::String("lippfm"),
+        Start::String(Some("lippfm")),
         "",
-        "plant and controller model: ip, lipm, tmipm, mmipm, lippfm, elippfm".into(),
+        "robot model of the controller and of the simulated plant: ip, lipm, tmipm, mmipm, lippfm, elippfm".into(),
         EngineBinding::Model,
     ));
     v.push(row(
@@ -395,7 +390,7 @@ pub fn engine_variables() -> Vec<EngineVariable> {
         1,
         Parameter,
         Fixed,
-        Start::String("ankle+hip+step"),
+        Start::String(Some("ankle+hip+step")),
         "",
         "recovery strategies: ankle, hip, step or a + combination, or none".into(),
         EngineBinding::Recovery,
@@ -405,7 +400,7 @@ pub fn engine_variables() -> Vec<EngineVariable> {
         2,
         Parameter,
         Fixed,
-        Start::String("internal"),
+        Start::String(Some("internal")),
         "",
         "internal: the engine simulates the model; external: plant.* in, cmd.* out".into(),
         EngineBinding::PlantMode,
@@ -420,6 +415,16 @@ pub fn engine_variables() -> Vec<EngineVariable> {
         "the controller sees the estimated COM (simulated IMU + encoders) instead of the true one"
             .into(),
         EngineBinding::Estimator,
+    ));
+    v.push(row(
+        "stop_on_fall".into(),
+        1,
+        Parameter,
+        Fixed,
+        Start::Boolean(Some(false)),
+        "",
+        "true: a fall ends the simulation (doStep returns fmi2Discard, terminated)".into(),
+        EngineBinding::StopOnFall,
     ));
     let inputs: [(RealInput, &str, &str, f64, &str); 6] = [
         (
@@ -645,46 +650,6 @@ pub fn engine_variables() -> Vec<EngineVariable> {
             ));
         }
     }
-    outs.push((
-        RealOutput::StateCode,
-        "state.code".into(),
-        "",
-        "state: 0 idle, 1 initialize, 2 single support, 3 double support".into(),
-        Discrete,
-        false,
-    ));
-    outs.push((
-        RealOutput::StrategyCode,
-        "strategy.code".into(),
-        "",
-        "strategy in use: 0 none, 1 ankle, 2 hip, 3 step".into(),
-        Discrete,
-        false,
-    ));
-    outs.push((
-        RealOutput::ClampCount,
-        "clamp.count".into(),
-        "",
-        "commands or plans changed by a limit so far".into(),
-        Discrete,
-        false,
-    ));
-    outs.push((
-        RealOutput::StrategyEvents,
-        "strategy.events".into(),
-        "",
-        "strategy changes so far".into(),
-        Discrete,
-        false,
-    ));
-    outs.push((
-        RealOutput::StepsDone,
-        "steps.done".into(),
-        "",
-        "steps completed".into(),
-        Discrete,
-        false,
-    ));
     for (i, (b, name, unit, desc, variability, through)) in outs.into_iter().enumerate() {
         let mut r = row(
             name,
@@ -701,12 +666,47 @@ pub fn engine_variables() -> Vec<EngineVariable> {
         }
         v.push(r);
     }
+    let counts = [
+        (
+            IntOutput::StateCode,
+            "state.code",
+            "state: 0 idle, 1 initialize, 2 single support, 3 double support",
+        ),
+        (
+            IntOutput::StrategyCode,
+            "strategy.code",
+            "strategy in use: 0 none, 1 ankle, 2 hip, 3 step",
+        ),
+        (
+            IntOutput::ClampCount,
+            "clamp.count",
+            "commands or plans changed by a limit so far",
+        ),
+        (
+            IntOutput::StrategyEvents,
+            "strategy.events",
+            "strategy changes so far",
+        ),
+        (IntOutput::StepsDone, "steps.done", "steps completed"),
+    ];
+    for (i, (b, name, desc)) in counts.into_iter().enumerate() {
+        v.push(row(
+            name.into(),
+            10 + i as u32,
+            Output,
+            Discrete,
+            Start::Integer(None),
+            "",
+            desc.into(),
+            EngineBinding::IntOut(b),
+        ));
+    }
     v.push(row(
         "state".into(),
         10,
         Output,
         Discrete,
-        Start::String(""),
+        Start::String(None),
         "",
         "state-machine state name".into(),
         EngineBinding::StateName,
@@ -716,7 +716,7 @@ pub fn engine_variables() -> Vec<EngineVariable> {
         11,
         Output,
         Discrete,
-        Start::String(""),
+        Start::String(None),
         "",
         "strategy in use: none, ankle, hip, step".into(),
         EngineBinding::StrategyName,
@@ -802,6 +802,9 @@ pub enum EngineUnitError {
     /// The engine refused.
     #[error(transparent)]
     Engine(#[from] EngineError),
+    /// A step before initialisation.
+    #[error("the engine unit has not been initialised")]
+    NotInitialized,
 }
 
 /// Inputs as set.
@@ -824,8 +827,12 @@ pub struct EngineUnit {
     pub params: Params,
     /// Engine configuration.
     pub config: EngineConfig,
+    /// Whether a fall ends the run.
+    pub stop_on_fall: bool,
     /// Inputs as set.
     pub inputs: UnitInputs,
+    /// Inputs changed since they were last sent to the engine.
+    pub inputs_dirty: bool,
     /// Walking-command inputs last sent to the engine.
     pub sent: [f64; 4],
     /// Edge detectors of `command.start` / `command.stop`.
@@ -883,6 +890,11 @@ fn real_input_index(b: RealInput) -> Option<usize> {
     })
 }
 
+/// A count as an `fmi2Integer`, saturated (a run would need 68 years of 1 ms steps to get there).
+fn count(n: u64) -> i32 {
+    i32::try_from(n).unwrap_or(i32::MAX)
+}
+
 impl EngineUnit {
     /// A unit with every start value of its table.
     pub fn new() -> Self {
@@ -895,12 +907,14 @@ impl EngineUnit {
         Self {
             params: Params::default(),
             config,
+            stop_on_fall: false,
             inputs: UnitInputs {
                 real,
                 plant,
                 start: false,
                 stop: false,
             },
+            inputs_dirty: false,
             sent: [0.0, 0.0, config.t_ss, config.t_ds],
             last_edges: [false; 2],
             engine: None,
@@ -913,37 +927,13 @@ impl EngineUnit {
         &self.variables
     }
 
-    fn find(&self, vr: u32, kind: &'static str) -> Result<EngineVariable, EngineUnitError> {
-        self.variables
-            .iter()
-            .find(|v| {
-                v.vr == vr
-                    && matches!(
-                        (&v.start, kind),
-                        (Start::Real(_), "Real")
-                            | (Start::Boolean(_), "Boolean")
-                            | (Start::String(_), "String")
-                    )
-            })
-            .cloned()
-            .ok_or(EngineUnitError::UnknownVr { kind, vr })
+    fn find(&self, t: VarType, vr: u32) -> Result<&EngineVariable, EngineUnitError> {
+        find_variable(&self.variables, t, vr)
+            .ok_or(EngineUnitError::UnknownVr { kind: t.name(), vr })
     }
 
     fn check_settable(var: &EngineVariable, initialized: bool) -> Result<(), EngineUnitError> {
-        let ok = match var.causality {
-            Causality::Input => true,
-            Causality::Parameter => !initialized,
-            Causality::Output => false,
-        };
-        if ok {
-            return Ok(());
-        }
-        let when = if var.causality == Causality::Output {
-            "(it is an output)"
-        } else {
-            "after initialisation (it is fixed)"
-        };
-        Err(EngineUnitError::NotSettable {
+        settable(var, initialized).map_err(|when| EngineUnitError::NotSettable {
             name: var.name.clone(),
             when,
         })
@@ -966,6 +956,7 @@ impl EngineUnit {
         let Some(engine) = self.engine.as_mut() else {
             return Ok(());
         };
+        self.inputs_dirty = false;
         let r = self.inputs.real;
         let walk = [r[0], r[1], r[2], r[3]];
         if walk
@@ -1001,33 +992,96 @@ impl EngineUnit {
         Ok(())
     }
 
-    /// Advances the engine by `h` s (after applying the inputs).
-    pub fn do_step(&mut self, h: f64) -> Result<(), EngineUnitError> {
-        self.apply_inputs()?;
-        if let Some(e) = self.engine.as_mut() {
-            e.advance(h);
+    /// Sends inputs set since the last step to the engine now, so outputs reflect them (the
+    /// external plant's state feeds through to the `cmd.*` outputs at the same instant).
+    pub fn refresh(&mut self) -> Result<(), EngineUnitError> {
+        if self.inputs_dirty {
+            self.apply_inputs()?;
         }
         Ok(())
     }
 
+    /// Advances the engine by `h` s (after sending changed inputs). With `stop_on_fall` a fall
+    /// ends the step at the engine step where it was detected (a fallen engine freezes, so its
+    /// outputs there are those of the fall) and the report says so.
+    pub fn do_step(&mut self, h: f64) -> Result<StepReport, EngineUnitError> {
+        self.refresh()?;
+        let stop_on_fall = self.stop_on_fall;
+        let Some(e) = self.engine.as_mut() else {
+            return Err(EngineUnitError::NotInitialized);
+        };
+        let start = e.time();
+        if e.outputs().fallen {
+            if stop_on_fall {
+                return Ok(StepReport {
+                    end: StepEnd::Ended {
+                        elapsed: 0.0,
+                        fall_time: start,
+                        reason: "fallen",
+                        earlier: true,
+                    },
+                    fell: None,
+                    recovered: None,
+                });
+            }
+            e.advance(h);
+            return Ok(StepReport::COMPLETED);
+        }
+        if !stop_on_fall {
+            e.advance(h);
+            let fell = e.outputs().fallen.then_some((e.time(), FALL_REASON));
+            return Ok(StepReport {
+                fell,
+                ..StepReport::COMPLETED
+            });
+        }
+        // Engine step by engine step, so the fall instant is known: `advance(dt)` is exactly one
+        // iteration of `advance(h)`'s loop.
+        let dt = e.controller.params.dt;
+        let (whole, rest) = crate::integrate::split_interval(h, dt);
+        for _ in 0..whole {
+            e.advance(dt);
+            if e.outputs().fallen {
+                return Ok(Self::ended(e.time() - start, e.time()));
+            }
+        }
+        if rest > 0.0 {
+            e.advance(rest);
+            if e.outputs().fallen {
+                return Ok(Self::ended(e.time() - start, e.time()));
+            }
+        }
+        Ok(StepReport::COMPLETED)
+    }
+
+    fn ended(elapsed: f64, at: f64) -> StepReport {
+        StepReport {
+            end: StepEnd::Ended {
+                elapsed,
+                fall_time: at,
+                reason: FALL_REASON,
+                earlier: false,
+            },
+            fell: Some((at, FALL_REASON)),
+            recovered: None,
+        }
+    }
+
     /// Reads a Real variable (0 for outputs before initialisation).
     pub fn get_real(&self, vr: u32) -> Result<f64, EngineUnitError> {
-        let var = self.find(vr, "Real")?;
-        let o = self
-            .engine
-            .as_ref()
-            .map(|e| *e.outputs())
-            .unwrap_or_default();
+        let var = self.find(VarType::Real, vr)?;
+        let o = self.engine.as_ref().map(|e| e.outputs());
         let cmd = self
             .engine
             .as_ref()
             .map(|e| e.plant_command())
             .unwrap_or_default();
+        let blank = EngineOutputs::default();
+        let o = o.unwrap_or(&blank);
         let c = &o.controller;
         Ok(match var.binding {
             EngineBinding::Param(i) => PARAMS[i].get(&self.params),
             EngineBinding::Config(i) => CONFIG_REALS[i].get(&self.config),
-            EngineBinding::Seed => self.config.noise_seed as f64,
             EngineBinding::In(RealInput::Plant(f)) => plant_get(&self.inputs.plant, f),
             EngineBinding::In(b) => real_input_index(b).map_or(0.0, |i| self.inputs.real[i]),
             EngineBinding::Out(out) => match out {
@@ -1048,14 +1102,41 @@ impl EngineUnit {
                     let q = &c.joints[l];
                     [q.hip_roll, q.hip_pitch, q.knee, q.ankle_pitch, q.ankle_roll][j]
                 }
-                RealOutput::StateCode => f64::from(c.state.code()),
-                RealOutput::StrategyCode => f64::from(c.strategy.code()),
-                RealOutput::ClampCount => o.clamps as f64,
-                RealOutput::StrategyEvents => o.strategy_events as f64,
-                RealOutput::StepsDone => o.steps_done as f64,
             },
             _ => 0.0,
         })
+    }
+
+    /// Reads several Real variables into `out` (same length as `vrs`).
+    pub fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), EngineUnitError> {
+        for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            *slot = self.get_real(*vr)?;
+        }
+        Ok(())
+    }
+
+    /// Reads an Integer variable (0 for outputs before initialisation).
+    pub fn get_integer(&self, vr: u32) -> Result<i32, EngineUnitError> {
+        let var = self.find(VarType::Integer, vr)?;
+        let blank = EngineOutputs::default();
+        let o = self.engine.as_ref().map_or(&blank, |e| e.outputs());
+        Ok(match var.binding {
+            EngineBinding::Seed => count(self.config.noise_seed),
+            EngineBinding::IntOut(out) => match out {
+                IntOutput::StateCode => i32::from(o.controller.state.code()),
+                IntOutput::StrategyCode => i32::from(o.controller.strategy.code()),
+                IntOutput::ClampCount => count(o.clamps),
+                IntOutput::StrategyEvents => count(o.strategy_events),
+                IntOutput::StepsDone => count(o.steps_done),
+            },
+            _ => 0,
+        })
+    }
+
+    fn mark_input(&mut self, causality: Causality) {
+        if causality == Causality::Input {
+            self.inputs_dirty = true;
+        }
     }
 
     /// Writes a Real variable; `initialized` says whether initialisation has ended.
@@ -1065,26 +1146,20 @@ impl EngineUnit {
         value: f64,
         initialized: bool,
     ) -> Result<(), EngineUnitError> {
-        let var = self.find(vr, "Real")?;
-        Self::check_settable(&var, initialized)?;
-        let bad = |allowed| EngineUnitError::BadValue {
-            name: var.name.clone(),
-            value: value.to_string(),
-            allowed,
-        };
+        let var = self.find(VarType::Real, vr)?;
+        Self::check_settable(var, initialized)?;
         if !value.is_finite() {
             tracing::warn!("{} = {value} rejected (not finite)", var.name);
-            return Err(bad("a finite number"));
+            return Err(EngineUnitError::BadValue {
+                name: var.name.clone(),
+                value: value.to_string(),
+                allowed: "a finite number",
+            });
         }
-        match var.binding {
+        let (binding, causality) = (var.binding, var.causality);
+        match binding {
             EngineBinding::Param(i) => self.params.set(PARAMS[i].name, value)?,
             EngineBinding::Config(i) => (CONFIG_REALS[i].set)(&mut self.config, value),
-            EngineBinding::Seed => {
-                if value < 0.0 || value.fract() != 0.0 || value > 9.007_199_254_740_992e15 {
-                    return Err(bad("a non-negative integer below 2^53"));
-                }
-                self.config.noise_seed = value as u64;
-            }
             EngineBinding::In(RealInput::Plant(f)) => plant_set(&mut self.inputs.plant, f, value),
             EngineBinding::In(b) => {
                 if let Some(i) = real_input_index(b) {
@@ -1093,19 +1168,46 @@ impl EngineUnit {
             }
             _ => return Err(EngineUnitError::UnknownVr { kind: "Real", vr }),
         }
+        self.mark_input(causality);
+        Ok(())
+    }
+
+    /// Writes an Integer variable.
+    pub fn set_integer(
+        &mut self,
+        vr: u32,
+        value: i32,
+        initialized: bool,
+    ) -> Result<(), EngineUnitError> {
+        let var = self.find(VarType::Integer, vr)?;
+        Self::check_settable(var, initialized)?;
+        match var.binding {
+            EngineBinding::Seed => {
+                let seed = u64::try_from(value).map_err(|_| EngineUnitError::BadValue {
+                    name: var.name.clone(),
+                    value: value.to_string(),
+                    allowed: "a non-negative integer",
+                })?;
+                self.config.noise_seed = seed;
+            }
+            _ => {
+                return Err(EngineUnitError::UnknownVr {
+                    kind: "Integer",
+                    vr,
+                })
+            }
+        }
         Ok(())
     }
 
     /// Reads a Boolean variable.
     pub fn get_boolean(&self, vr: u32) -> Result<bool, EngineUnitError> {
-        let var = self.find(vr, "Boolean")?;
-        let o = self
-            .engine
-            .as_ref()
-            .map(|e| *e.outputs())
-            .unwrap_or_default();
+        let var = self.find(VarType::Boolean, vr)?;
+        let blank = EngineOutputs::default();
+        let o = self.engine.as_ref().map_or(&blank, |e| e.outputs());
         Ok(match var.binding {
             EngineBinding::Estimator => self.config.estimator,
+            EngineBinding::StopOnFall => self.stop_on_fall,
             EngineBinding::Start => self.inputs.start,
             EngineBinding::Stop => self.inputs.stop,
             EngineBinding::Fallen => o.fallen,
@@ -1122,10 +1224,12 @@ impl EngineUnit {
         value: bool,
         initialized: bool,
     ) -> Result<(), EngineUnitError> {
-        let var = self.find(vr, "Boolean")?;
-        Self::check_settable(&var, initialized)?;
+        let var = self.find(VarType::Boolean, vr)?;
+        Self::check_settable(var, initialized)?;
+        let causality = var.causality;
         match var.binding {
             EngineBinding::Estimator => self.config.estimator = value,
+            EngineBinding::StopOnFall => self.stop_on_fall = value,
             EngineBinding::Start => self.inputs.start = value,
             EngineBinding::Stop => self.inputs.stop = value,
             _ => {
@@ -1135,24 +1239,19 @@ impl EngineUnit {
                 })
             }
         }
+        self.mark_input(causality);
         Ok(())
     }
 
     /// Reads a String variable.
     pub fn get_string(&self, vr: u32) -> Result<&'static str, EngineUnitError> {
-        let var = self.find(vr, "String")?;
-        let o = self
-            .engine
-            .as_ref()
-            .map(|e| *e.outputs())
-            .unwrap_or_default();
+        let var = self.find(VarType::String, vr)?;
+        let blank = EngineOutputs::default();
+        let o = self.engine.as_ref().map_or(&blank, |e| e.outputs());
         Ok(match var.binding {
             EngineBinding::Model => self.config.model.name(),
             EngineBinding::Recovery => self.config.recovery.name(),
-            EngineBinding::PlantMode => match self.config.plant {
-                PlantKind::Internal => "internal",
-                PlantKind::External => "external",
-            },
+            EngineBinding::PlantMode => plant_mode_name(self.config.plant),
             EngineBinding::StateName => o.controller.state.name(),
             EngineBinding::StrategyName => o.controller.strategy.name(),
             _ => return Err(EngineUnitError::UnknownVr { kind: "String", vr }),
@@ -1166,8 +1265,8 @@ impl EngineUnit {
         value: &str,
         initialized: bool,
     ) -> Result<(), EngineUnitError> {
-        let var = self.find(vr, "String")?;
-        Self::check_settable(&var, initialized)?;
+        let var = self.find(VarType::String, vr)?;
+        Self::check_settable(var, initialized)?;
         let bad = |allowed| EngineUnitError::BadValue {
             name: var.name.clone(),
             value: value.to_string(),
@@ -1184,11 +1283,8 @@ impl EngineUnit {
                     .ok_or_else(|| bad("none, or ankle, hip, step joined by +"))?;
             }
             EngineBinding::PlantMode => {
-                self.config.plant = match value.trim().to_ascii_lowercase().as_str() {
-                    "internal" => PlantKind::Internal,
-                    "external" => PlantKind::External,
-                    _ => return Err(bad("internal or external")),
-                };
+                self.config.plant =
+                    parse_plant_mode(value).ok_or_else(|| bad("internal or external"))?;
             }
             _ => return Err(EngineUnitError::UnknownVr { kind: "String", vr }),
         }
@@ -1198,5 +1294,86 @@ impl EngineUnit {
     /// Whether the robot has fallen.
     pub fn fallen(&self) -> bool {
         self.engine.as_ref().is_some_and(|e| e.outputs().fallen)
+    }
+}
+
+/// What a fall of the engine is reported as (its reasons are logged by the engine itself).
+const FALL_REASON: &str = "COM outside the support polygon or a limit exceeded";
+
+/// The `engine.plant` text of a plant kind.
+fn plant_mode_name(p: PlantKind) -> &'static str {
+    match p {
+        PlantKind::Internal => "internal",
+        PlantKind::External => "external",
+    }
+}
+
+/// Parses `engine.plant`.
+fn parse_plant_mode(text: &str) -> Option<PlantKind> {
+    match text.trim().to_ascii_lowercase().as_str() {
+        "internal" => Some(PlantKind::Internal),
+        "external" => Some(PlantKind::External),
+        _ => None,
+    }
+}
+
+impl Unit for EngineUnit {
+    type Binding = EngineBinding;
+    type Error = EngineUnitError;
+
+    fn kind(&self) -> UnitKind {
+        UnitKind::WalkingEngine
+    }
+    fn variables(&self) -> &[EngineVariable] {
+        &self.variables
+    }
+    fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), EngineUnitError> {
+        EngineUnit::get_reals(self, vrs, out)
+    }
+    fn get_integer(&self, vr: u32) -> Result<i32, EngineUnitError> {
+        EngineUnit::get_integer(self, vr)
+    }
+    fn get_boolean(&self, vr: u32) -> Result<bool, EngineUnitError> {
+        EngineUnit::get_boolean(self, vr)
+    }
+    fn get_string(&self, vr: u32) -> Result<&str, EngineUnitError> {
+        EngineUnit::get_string(self, vr)
+    }
+    fn set_real(&mut self, vr: u32, value: f64, init: bool) -> Result<(), EngineUnitError> {
+        EngineUnit::set_real(self, vr, value, init)
+    }
+    fn set_integer(&mut self, vr: u32, value: i32, init: bool) -> Result<(), EngineUnitError> {
+        EngineUnit::set_integer(self, vr, value, init)
+    }
+    fn set_boolean(&mut self, vr: u32, value: bool, init: bool) -> Result<(), EngineUnitError> {
+        EngineUnit::set_boolean(self, vr, value, init)
+    }
+    fn set_string(&mut self, vr: u32, value: &str, init: bool) -> Result<(), EngineUnitError> {
+        EngineUnit::set_string(self, vr, value, init)
+    }
+    fn initialize(&mut self, t0: f64) -> Result<(), EngineUnitError> {
+        EngineUnit::initialize(self, t0)
+    }
+    fn is_initialized(&self) -> bool {
+        self.engine.is_some()
+    }
+    fn refresh(&mut self) -> Result<(), EngineUnitError> {
+        EngineUnit::refresh(self)
+    }
+    fn do_step(&mut self, h: f64) -> Result<StepReport, EngineUnitError> {
+        EngineUnit::do_step(self, h)
+    }
+    fn reset(&mut self) {
+        let variables = Arc::clone(&self.variables);
+        *self = Self {
+            variables,
+            ..Self::new()
+        };
+    }
+    fn write_snapshot(&self, out: &mut Vec<u8>) {
+        snapshot::encode(self, out);
+    }
+    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String> {
+        snapshot::decode(bytes, self)
     }
 }

@@ -1,6 +1,7 @@
-//! modelDescription.xml, generated from a unit's variable table ([`model_variables`]), never
-//! written by hand: the XML, the binary's value-reference dispatch and the GUID all derive from
-//! the same table, so they cannot drift apart.
+//! modelDescription.xml, generated from a unit's variable table ([`model_variables`] or
+//! [`engine_variables`]), never written by hand: the XML, the binary's value-reference dispatch
+//! and the GUID all derive from the same table, so they cannot drift apart. One writer serves
+//! every [`UnitKind`].
 //!
 //! The output is deterministic (fixed generation time, table order), which the GUID relies on:
 //! it is a hash of this text with a placeholder in the `guid` attribute.
@@ -8,8 +9,9 @@
 use std::fmt::Write as _;
 
 use super::units;
+use crate::engine::unit::engine_variables;
 use crate::model::ModelKind;
-use crate::unit::{model_variables, Causality, Initial, Start, Variability, Variable};
+use crate::unit::{model_variables, Causality, Initial, Start, UnitKind, Variability, Variable};
 
 /// The fixed `generationDateAndTime` (no wall-clock time, so the XML and its GUID are
 /// reproducible).
@@ -41,8 +43,11 @@ pub const LOG_CATEGORIES: &[(&str, &str)] = &[
 
 /// `DefaultExperiment`: start time, s.
 pub const DEFAULT_START_TIME: f64 = 0.0;
-/// `DefaultExperiment`: stop time, s (long enough for the default push to be recovered).
+/// `DefaultExperiment`: stop time of the model FMUs, s (long enough for the default push to be
+/// recovered).
 pub const DEFAULT_STOP_TIME: f64 = 5.0;
+/// `DefaultExperiment`: stop time of the walking engine, s.
+pub const ENGINE_STOP_TIME: f64 = 10.0;
 /// `DefaultExperiment`: communication step, s (the internal RK4 step).
 pub const DEFAULT_STEP_SIZE: f64 = 0.001;
 
@@ -110,10 +115,28 @@ fn initial(i: Initial) -> Option<&'static str> {
     }
 }
 
+/// The `description` attribute of a unit's FMU.
+fn unit_summary(kind: UnitKind) -> String {
+    match kind {
+        UnitKind::Model(k) => format!("{}: push-recovery balance model with a capture-point controller (ankle, hip, height strategies) or external inputs", model_summary(k)),
+        UnitKind::WalkingEngine => "Hierarchical walking engine: state machine, footstep planner, Eq. 3 ZMP reference, preview control, swing feet, IK, ankle/hip/step push recovery; simulates one of the six balance models per axis or drives an external plant (plant.* in, cmd.* out)".into(),
+    }
+}
+
 /// The modelDescription.xml text of `kind` with `guid` in the `guid` attribute.
-pub(crate) fn render(kind: ModelKind, guid: &str) -> String {
-    let vars = model_variables(kind);
-    let id = kind.display_name();
+pub(crate) fn render(kind: UnitKind, guid: &str) -> String {
+    match kind {
+        UnitKind::Model(k) => render_table(kind, &model_variables(k), guid),
+        UnitKind::WalkingEngine => render_table(kind, &engine_variables(), guid),
+    }
+}
+
+fn render_table<B>(kind: UnitKind, vars: &[Variable<B>], guid: &str) -> String {
+    let id = kind.identifier();
+    let stop = match kind {
+        UnitKind::Model(_) => DEFAULT_STOP_TIME,
+        UnitKind::WalkingEngine => ENGINE_STOP_TIME,
+    };
     let version = env!("CARGO_PKG_VERSION");
     let mut x = String::with_capacity(32 * 1024);
     // `write!` into a String cannot fail; the results are ignored on purpose.
@@ -121,7 +144,7 @@ pub(crate) fn render(kind: ModelKind, guid: &str) -> String {
     let _ = writeln!(
         x,
         r#"<fmiModelDescription fmiVersion="2.0" modelName="{id}" guid="{guid}" description="{}" version="{version}" license="{}" generationTool="ipm {version}" generationDateAndTime="{GENERATION_DATE_AND_TIME}" variableNamingConvention="structured" numberOfEventIndicators="0">"#,
-        escape(&format!("{}: push-recovery balance model with a capture-point controller (ankle, hip, height strategies) or external inputs", model_summary(kind))),
+        escape(&unit_summary(kind)),
         escape(env!("CARGO_PKG_LICENSE")),
         guid = escape(guid),
     );
@@ -129,7 +152,7 @@ pub(crate) fn render(kind: ModelKind, guid: &str) -> String {
         x,
         r#"  <CoSimulation modelIdentifier="{id}" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>"#
     );
-    write_units(&mut x, &vars);
+    write_units(&mut x, vars);
     let _ = writeln!(x, "  <LogCategories>");
     for (name, description) in LOG_CATEGORIES {
         let _ = writeln!(
@@ -143,20 +166,20 @@ pub(crate) fn render(kind: ModelKind, guid: &str) -> String {
         x,
         r#"  <DefaultExperiment startTime="{}" stopTime="{}" stepSize="{}"/>"#,
         real(DEFAULT_START_TIME),
-        real(DEFAULT_STOP_TIME),
+        real(stop),
         real(DEFAULT_STEP_SIZE)
     );
     let _ = writeln!(x, "  <ModelVariables>");
-    for v in &vars {
+    for v in vars {
         write_variable(&mut x, v);
     }
     let _ = writeln!(x, "  </ModelVariables>");
-    write_structure(&mut x, &vars);
+    write_structure(&mut x, vars);
     let _ = writeln!(x, "</fmiModelDescription>");
     x
 }
 
-fn write_units(x: &mut String, vars: &[Variable]) {
+fn write_units<B>(x: &mut String, vars: &[Variable<B>]) {
     // Only the units used, in the order of the unit table, so the list is stable.
     let used: Vec<_> = units::UNITS
         .iter()
@@ -193,7 +216,7 @@ fn write_units(x: &mut String, vars: &[Variable]) {
     let _ = writeln!(x, "  </UnitDefinitions>");
 }
 
-fn write_variable(x: &mut String, v: &Variable) {
+fn write_variable<B>(x: &mut String, v: &Variable<B>) {
     let mut head = format!(
         r#"    <ScalarVariable name="{}" valueReference="{}" description="{}" causality="{}" variability="{}""#,
         escape(&v.name),
@@ -224,6 +247,18 @@ fn write_variable(x: &mut String, v: &Variable) {
             }
             let _ = writeln!(x, "      <Real{attrs}/>");
         }
+        Start::Integer(start) => {
+            let mut attrs = String::new();
+            for (name, value) in [("min", v.min), ("max", v.max)] {
+                if let Some(value) = value {
+                    let _ = write!(attrs, r#" {name}="{}""#, value as i64);
+                }
+            }
+            if let Some(value) = start {
+                let _ = write!(attrs, r#" start="{value}""#);
+            }
+            let _ = writeln!(x, "      <Integer{attrs}/>");
+        }
         Start::Boolean(start) => match start {
             Some(b) => {
                 let _ = writeln!(x, r#"      <Boolean start="{b}"/>"#);
@@ -232,8 +267,11 @@ fn write_variable(x: &mut String, v: &Variable) {
                 let _ = writeln!(x, "      <Boolean/>");
             }
         },
-        Start::String(start) => {
+        Start::String(Some(start)) => {
             let _ = writeln!(x, r#"      <String start="{}"/>"#, escape(start));
+        }
+        Start::String(None) => {
+            let _ = writeln!(x, "      <String/>");
         }
     }
     let _ = writeln!(x, "    </ScalarVariable>");
@@ -245,7 +283,7 @@ fn write_variable(x: &mut String, v: &Variable) {
 /// parameters and, for Co-Simulation, no declared states or derivatives). The initial unknowns
 /// carry no `dependencies` attribute, which means "may depend on every known", the truth at
 /// initialisation, where every parameter feeds every output.
-fn write_structure(x: &mut String, vars: &[Variable]) {
+fn write_structure<B>(x: &mut String, vars: &[Variable<B>]) {
     let index_of_input = |vr: u32| {
         vars.iter()
             .position(|v| {
@@ -305,12 +343,12 @@ mod tests {
 
     #[test]
     fn description_is_deterministic_and_names_the_model() {
-        for kind in ModelKind::ALL {
+        for kind in UnitKind::ALL {
             let a = render(kind, "{x}");
             assert_eq!(a, render(kind, "{x}"));
             assert_eq!(
                 attr(&a, "<CoSimulation", "modelIdentifier"),
-                Some(kind.display_name())
+                Some(kind.identifier())
             );
             assert_eq!(
                 attr(&a, "<fmiModelDescription", "generationDateAndTime"),
@@ -325,7 +363,7 @@ mod tests {
 
     #[test]
     fn capability_flags_match_the_binary() {
-        let xml = render(ModelKind::Lipm, "{x}");
+        let xml = render(ModelKind::Lipm.into(), "{x}");
         for (flag, value) in [
             ("needsExecutionTool", "false"),
             ("canHandleVariableCommunicationStepSize", "true"),
@@ -341,18 +379,24 @@ mod tests {
     }
 
     #[test]
-    fn zmp_depends_on_the_cop_input_by_index() {
-        let xml = render(ModelKind::Lipm, "{x}");
+    fn zmp_depends_on_the_cop_and_anchor_inputs_by_index() {
+        let xml = render(ModelKind::Lipm.into(), "{x}");
         let vars = model_variables(ModelKind::Lipm);
         let cop = vars
             .iter()
             .position(|v| v.name == "input.cop")
             .map(|i| i + 1);
         let zmp = vars.iter().position(|v| v.name == "zmp").map(|i| i + 1);
-        let (Some(cop), Some(zmp)) = (cop, zmp) else {
-            panic!("table lacks input.cop or zmp")
+        let anchor = vars
+            .iter()
+            .position(|v| v.name == "input.anchor")
+            .map(|i| i + 1);
+        let (Some(cop), Some(zmp), Some(anchor)) = (cop, zmp, anchor) else {
+            panic!("table lacks input.cop, input.anchor or zmp")
         };
-        assert!(xml.contains(&format!(r#"<Unknown index="{zmp}" dependencies="{cop}"/>"#)));
+        assert!(xml.contains(&format!(
+            r#"<Unknown index="{zmp}" dependencies="{cop} {anchor}"/>"#
+        )));
         let cp = vars
             .iter()
             .position(|v| v.name == "cp")
@@ -364,7 +408,7 @@ mod tests {
     #[test]
     fn every_output_is_an_initial_unknown_and_nothing_else() {
         for kind in ModelKind::ALL {
-            let xml = render(kind, "{x}");
+            let xml = render(kind.into(), "{x}");
             let vars = model_variables(kind);
             let outputs = vars
                 .iter()
@@ -373,6 +417,30 @@ mod tests {
             let section = &xml[xml.find("<InitialUnknowns>").unwrap_or(0)..];
             assert_eq!(section.matches("<Unknown ").count(), outputs, "{kind}");
         }
+        let xml = render(UnitKind::WalkingEngine, "{x}");
+        let outputs = engine_variables()
+            .iter()
+            .filter(|v| v.causality == Causality::Output)
+            .count();
+        let section = &xml[xml.find("<InitialUnknowns>").unwrap_or(0)..];
+        assert_eq!(section.matches("<Unknown ").count(), outputs);
+    }
+
+    #[test]
+    fn calculated_outputs_declare_no_start_and_integers_are_typed() {
+        let xml = render(UnitKind::WalkingEngine, "{x}");
+        for line in xml
+            .lines()
+            .filter(|l| l.contains(r#"initial="calculated""#))
+        {
+            assert!(!line.contains("start="), "{line}");
+        }
+        assert!(
+            xml.contains(r#"<String/>"#),
+            "the state output has no start"
+        );
+        assert!(xml.contains(r#"<Integer min="0" max="2147483647" start="305419896"/>"#));
+        assert!(xml.contains(r#"name="state.code""#));
     }
 
     #[test]
@@ -381,7 +449,7 @@ mod tests {
             escape(r#"a<b & "c" 'd'>"#),
             "a&lt;b &amp; &quot;c&quot; &apos;d&apos;&gt;"
         );
-        let xml = render(ModelKind::Elippfm, "{x}");
+        let xml = render(ModelKind::Elippfm.into(), "{x}");
         assert!(!xml.contains("+-<"));
         for line in xml.lines().filter(|l| l.contains("description=")) {
             let value = line.split("description=\"").nth(1).unwrap_or("");

@@ -6,6 +6,7 @@ use sha2::{Digest, Sha256};
 
 use super::description;
 use crate::model::ModelKind;
+use crate::unit::UnitKind;
 
 /// What stands in the `guid` attribute while the description is hashed.
 pub const GUID_PLACEHOLDER: &str = "{00000000-0000-0000-0000-000000000000}";
@@ -27,20 +28,28 @@ fn uuid_text(digest: &[u8]) -> String {
     )
 }
 
-/// The GUID of a model's FMU: a UUID made from the SHA-256 of its modelDescription.xml rendered
+/// The GUID of a unit's FMU: a UUID made from the SHA-256 of its modelDescription.xml rendered
 /// with [`GUID_PLACEHOLDER`] in place of the GUID.
-pub fn guid(kind: ModelKind) -> String {
-    let text = description::render(kind, GUID_PLACEHOLDER);
+pub fn guid(kind: impl Into<UnitKind>) -> String {
+    let text = description::render(kind.into(), GUID_PLACEHOLDER);
     uuid_text(&Sha256::digest(text.as_bytes()))
 }
 
-/// The model whose GUID is exactly `text`, if any (what `fmi2Instantiate` dispatches on).
-pub fn model_for_guid(text: &str) -> Option<ModelKind> {
-    // Cheap shape check first, so junk never costs six renders.
+/// The unit whose GUID is exactly `text`, if any (what `fmi2Instantiate` dispatches on).
+pub fn unit_for_guid(text: &str) -> Option<UnitKind> {
+    // Cheap shape check first, so junk never costs seven renders.
     if text.len() != GUID_PLACEHOLDER.len() || !text.starts_with('{') {
         return None;
     }
-    ModelKind::ALL.into_iter().find(|k| guid(*k) == text)
+    UnitKind::ALL.into_iter().find(|k| guid(*k) == text)
+}
+
+/// The balance model whose GUID is exactly `text`, if any.
+pub fn model_for_guid(text: &str) -> Option<ModelKind> {
+    match unit_for_guid(text)? {
+        UnitKind::Model(k) => Some(k),
+        UnitKind::WalkingEngine => None,
+    }
 }
 
 #[cfg(test)]
@@ -49,16 +58,17 @@ mod tests {
 
     #[test]
     fn guids_are_distinct_uuid_shaped_and_stable() {
-        let all: Vec<String> = ModelKind::ALL.iter().map(|k| guid(*k)).collect();
+        let all: Vec<String> = UnitKind::ALL.iter().map(|k| guid(*k)).collect();
         for (i, g) in all.iter().enumerate() {
             assert_eq!(g.len(), GUID_PLACEHOLDER.len());
             assert_eq!(&g[15..16], "8", "{g}");
-            assert_eq!(*g, guid(ModelKind::ALL[i]));
-            assert_eq!(model_for_guid(g), Some(ModelKind::ALL[i]));
+            assert_eq!(*g, guid(UnitKind::ALL[i]));
+            assert_eq!(unit_for_guid(g), Some(UnitKind::ALL[i]));
             for other in &all[i + 1..] {
                 assert_ne!(g, other);
             }
         }
+        assert_eq!(model_for_guid(&guid(UnitKind::WalkingEngine)), None);
         assert_eq!(model_for_guid(GUID_PLACEHOLDER), None);
         assert_eq!(model_for_guid(""), None);
     }

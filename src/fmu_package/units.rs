@@ -162,6 +162,14 @@ mod tests {
                 );
             }
         }
+        for v in crate::engine::unit::engine_variables() {
+            assert!(
+                v.unit.is_empty() || lookup(v.unit).is_some(),
+                "engine: {} has unit {}",
+                v.name,
+                v.unit
+            );
+        }
     }
 
     #[test]

@@ -1,6 +1,6 @@
 """Finds or builds the FMUs once per test session and extracts each once.
 
-IPM_FMU_DIR names a folder that already holds IP.fmu ... ELIPPFM.fmu; otherwise the FMUs are
+IPM_FMU_DIR names a folder that already holds IP.fmu ... ELIPPFM.fmu and WalkingEngine.fmu; otherwise the FMUs are
 built and packaged with ``cargo run --release -p ipm-fmu --bin ipm-fmu-package -- <tmp>``.
 """
 
@@ -10,7 +10,7 @@ import subprocess
 
 import pytest
 
-from fmu_support import MODELS, REPO
+from fmu_support import REPO, UNITS
 
 
 def pytest_addoption(parser):
@@ -27,7 +27,7 @@ def fmu_dir(tmp_path_factory):
     given = os.environ.get("IPM_FMU_DIR")
     if given:
         path = pathlib.Path(given)
-        missing = [m for m in MODELS if not (path / f"{m}.fmu").is_file()]
+        missing = [m for m in UNITS if not (path / f"{m}.fmu").is_file()]
         assert not missing, f"IPM_FMU_DIR={given} lacks {missing}"
         return path
     out = tmp_path_factory.mktemp("fmus")
@@ -45,7 +45,7 @@ def extracted(fmu_dir, tmp_path_factory):
     """Model identifier -> folder of the extracted FMU (extracted once, shared by all tests)."""
     from fmpy import extract
 
-    return {m: extract(str(fmu_dir / f"{m}.fmu"), unzipdir=str(tmp_path_factory.mktemp(m))) for m in MODELS}
+    return {m: extract(str(fmu_dir / f"{m}.fmu"), unzipdir=str(tmp_path_factory.mktemp(m))) for m in UNITS}
 
 
 @pytest.fixture(scope="session")

@@ -56,9 +56,19 @@ class Runner:
         vars_ = {v.name: v for v in self.md.modelVariables}
         self.vr = {n: v.valueReference for n, v in vars_.items()}
         self.outputs = [v.valueReference for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
-        self.inputs = [v.valueReference for v in self.md.modelVariables if v.causality == "input"]
+        self.inputs = [v.valueReference for v in self.md.modelVariables if v.causality == "input" and v.type == "Real"]
         self.params = [v.valueReference for v in self.md.modelVariables if v.causality == "parameter" and v.type == "Real"]
-        self.strategy = next(v.start for v in self.md.modelVariables if v.name == "strategy")
+        # The unit's configuration knobs: a Real initial condition or setting, the String
+        # strategy, stop_on_fall. The walking engine has no init.xd0; it falls under a push.
+        self.engine = "engine.recovery" in vars_
+        if self.engine:
+            self.real_param, self.real_values = "walk.step_height", [0.02, 0.03, 0.04]
+            self.text_param, self.texts = "engine.recovery", ["none", "ankle+hip+step", "ankle"]
+            self.push = self.vr["push.fx"]
+        else:
+            self.real_param, self.real_values = "init.xd0", [0.0, 0.1, 0.45, 0.45]
+            self.text_param = "strategy"
+            self.texts = [vars_["strategy"].start]
         self.s = slave(folder, self.md, "random")
         self.counts = {}
         self.trace = []
@@ -168,6 +178,8 @@ class Runner:
         vr = self.rng.choice(self.inputs)
         bad = self.rng.random() < 0.05
         value = float("nan") if bad else self.rng.uniform(-0.02, 0.02)
+        if self.engine and not bad and self.rng.random() < 0.6:
+            vr, value = self.push, self.rng.choice([0.0, 400.0, 400.0])  # topples it within 0.1 s
         st = self.call("setReal(input)", s.fmi2SetReal, s.component, arr(fmi2ValueReference, [vr]), 1, arr(fmi2Real, [value]))
         if bad and self.m.state in SETTERS:
             return self.expect_error("setReal(NaN input)", st)
@@ -175,15 +187,16 @@ class Runner:
 
     def op_set_param(self):
         s, m = self.s, self.m
-        kind = self.rng.choice(["xd0", "stop_on_fall", "strategy"])
-        if kind == "xd0":
-            value = self.rng.choice([0.0, 0.1, 0.45, 0.45])
-            st = self.call("setReal(init.xd0)", s.fmi2SetReal, s.component, arr(fmi2ValueReference, [self.vr["init.xd0"]]), 1, arr(fmi2Real, [value]))
+        kind = self.rng.choice(["real", "stop_on_fall", "text"])
+        if kind == "real":
+            value = self.rng.choice(self.real_values)
+            st = self.call(f"setReal({self.real_param})", s.fmi2SetReal, s.component, arr(fmi2ValueReference, [self.vr[self.real_param]]), 1, arr(fmi2Real, [value]))
         elif kind == "stop_on_fall":
             value = self.rng.choice([0, 1, 7])
-            st = self.call("setBoolean(stop_on_fall)", s.fmi2SetBoolean, s.component, arr(fmi2ValueReference, [0]), 1, arr(fmi2Boolean, [value]))
+            st = self.call("setBoolean(stop_on_fall)", s.fmi2SetBoolean, s.component, arr(fmi2ValueReference, [self.vr["stop_on_fall"]]), 1, arr(fmi2Boolean, [value]))
         else:
-            st = self.call("setString(strategy)", s.fmi2SetString, s.component, arr(fmi2ValueReference, [0]), 1, arr(fmi2String, [self.strategy.encode()]))
+            text = self.rng.choice(self.texts)
+            st = self.call(f"setString({self.text_param})", s.fmi2SetString, s.component, arr(fmi2ValueReference, [self.vr[self.text_param]]), 1, arr(fmi2String, [text.encode()]))
         if m.state == STEP:
             return self.expect_error("set fixed parameter after init", st)
         self.expect(f"set {kind}", st, {INST, INIT})

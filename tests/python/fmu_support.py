@@ -1,4 +1,4 @@
-"""Shared helpers of the FMU tests: model list, a message recorder behind the FMI logger, and
+"""Shared helpers of the FMU tests: unit lists, a message recorder behind the FMI logger, and
 low-level slave construction (``fmpy.fmi2.FMU2Slave``) on an extracted FMU."""
 
 import ctypes
@@ -16,6 +16,8 @@ from fmpy.fmi1 import FMICallException
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 MODELS = ["IP", "LIPM", "TMIPM", "MMIPM", "LIPPFM", "ELIPPFM"]
+ENGINE = "WalkingEngine"
+UNITS = MODELS + [ENGINE]  # every FMU ipm packages
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 
 

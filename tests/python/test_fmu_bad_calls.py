@@ -135,6 +135,40 @@ CASES = [
     ("serializeFMUstate into too small a buffer", "LIPM", "step", "small-buffer", "too small"),
 ]
 
+ENGINE = "WalkingEngine"
+
+
+def set_integer(s, vr_, value):
+    return status_of(s.fmi2SetInteger, s.component, vrs(vr_), 1, (fmi2Integer * 1)(value))
+
+
+# The same misuses against the walking engine, plus its Integer variables and String settings.
+CASES += [
+    ("engine: doStep before initialisation", ENGINE, "instantiated", lambda s, md: do_step(s, 0.0, 0.01), "Illegal call sequence"),
+    ("engine: getReal before initialisation mode", ENGINE, "instantiated", lambda s, md: get_real(s, vr(md, "com.x")), "Illegal call sequence"),
+    ("engine: doStep after terminate", ENGINE, "terminated", lambda s, md: do_step(s, 0.01, 0.01), "Illegal call sequence"),
+    ("engine: setReal in the error state", ENGINE, "error", lambda s, md: set_real(s, vr(md, "push.fx"), 1.0), "Illegal call sequence"),
+    ("engine: getReal of an unknown value reference", ENGINE, "step", lambda s, md: get_real(s, 9999), "value reference 9999"),
+    ("engine: getInteger of an unknown value reference", ENGINE, "step", lambda s, md: status_of(s.fmi2GetInteger, s.component, vrs(99), 1, (fmi2Integer * 1)()), "Integer value reference 99"),
+    ("engine: setInteger of a negative seed", ENGINE, "instantiated", lambda s, md: set_integer(s, vr(md, "estimator.seed"), -3), "estimator.seed"),
+    ("engine: setInteger of the seed after initialisation", ENGINE, "step", lambda s, md: set_integer(s, vr(md, "estimator.seed"), 3), "after initialisation"),
+    ("engine: setInteger of an output", ENGINE, "step", lambda s, md: set_integer(s, vr(md, "state.code"), 1), "output"),
+    ("engine: setReal of a NaN input", ENGINE, "step", lambda s, md: set_real(s, vr(md, "push.fx"), float("nan")), "push.fx"),
+    ("engine: setReal of an infinite plant input", ENGINE, "step", lambda s, md: set_real(s, vr(md, "plant.x"), float("inf")), "plant.x"),
+    ("engine: setReal of a fixed setting after initialisation", ENGINE, "step", lambda s, md: set_real(s, vr(md, "walk.t_ss"), 0.4), "after initialisation"),
+    ("engine: setReal of an output", ENGINE, "step", lambda s, md: set_real(s, vr(md, "cmd.cop.x"), 0.0), "output"),
+    ("engine: setString of an unknown model", ENGINE, "instantiated", lambda s, md: set_string(s, vr(md, "engine.model"), "biped9000"), "engine.model"),
+    ("engine: setString of an unknown plant mode", ENGINE, "instantiated", lambda s, md: set_string(s, vr(md, "engine.plant"), "outside"), "internal or external"),
+    ("engine: setString of the recovery after initialisation", ENGINE, "step", lambda s, md: set_string(s, vr(md, "engine.recovery"), "ankle"), "after initialisation"),
+    ("engine: exitInitializationMode with inconsistent settings", ENGINE, "init-inconsistent", lambda s, md: status_of(s.exitInitializationMode), "preview_dt"),
+    ("engine: doStep at the wrong communication point", ENGINE, "step", lambda s, md: do_step(s, 0.5, 0.01), "does not match"),
+    ("engine: doStep past the stop time", ENGINE, "step", lambda s, md: do_step(s, 0.0, 6.0), "stop time"),
+    ("engine: doStep after a discarded step", ENGINE, "failed", lambda s, md: do_step(s, 0.0, 0.01), "Illegal call sequence"),
+    ("engine: setFMUstate with a state of another instance", ENGINE, "step", "foreign-state", "not made by this instance"),
+    ("engine: deSerializeFMUstate of corrupted bytes", ENGINE, "step", "corrupt-bytes", "checksum"),
+    ("engine: deSerializeFMUstate of another model's state", ENGINE, "step", "other-model-bytes", "another FMU"),
+]
+
 INSTANTIATE_CASES = [
     ("wrong GUID", dict(guid="{00000000-0000-8000-8000-000000000000}"), "GUID"),
     ("fmuType ModelExchange", dict(fmu_type=fmi2ModelExchange), "Co-Simulation only"),
@@ -145,12 +179,28 @@ INSTANTIATE_CASES = [
 
 def bring(s, md, phase):
     instantiate(s)
+    engine = md.coSimulation.modelIdentifier == ENGINE
     if phase == "instantiated":
         return
     if phase == "init-inconsistent":
-        s.setReal([vr(md, "robot.zc")], [0.6])  # above robot.z_max = 0.5
+        if engine:
+            s.setReal([vr(md, "preview.dt")], [-0.01])  # a negative preview step
+        else:
+            s.setReal([vr(md, "robot.zc")], [0.6])  # above robot.z_max = 0.5
         s.setupExperiment(startTime=0.0, stopTime=5.0)
         s.enterInitializationMode()
+        return
+    if phase == "failed" and engine:
+        # No recovery and a hard push: it falls within the first second.
+        s.setBoolean([vr(md, "stop_on_fall")], [True])
+        s.setString([vr(md, "engine.recovery")], ["none"])
+        s.setReal([vr(md, "push.fx")], [80.0])
+        start(s)
+        t = 0.0
+        while do_step(s, t, 0.01) == OK:
+            t += 0.01
+            assert t < 2.0, "the pushed engine did not fall"
+        assert s.getBooleanStatus(3)  # fmi2Terminated
         return
     if phase == "failed":
         s.setBoolean([VR_STOP_ON_FALL], [True])

@@ -9,7 +9,7 @@ import subprocess
 
 import pytest
 
-from fmu_support import MODELS
+from fmu_support import UNITS
 
 FMI2_CS_FUNCTIONS = sorted(
     """fmi2GetTypesPlatform fmi2GetVersion fmi2SetDebugLogging fmi2Instantiate fmi2FreeInstance
@@ -31,7 +31,7 @@ def test_the_standard_lists_34_functions():
     assert len(FMI2_CS_FUNCTIONS) == 34
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", UNITS)
 def test_every_function_resolves(extracted, model):
     lib = ctypes.CDLL(library(extracted, model))
     for name in FMI2_CS_FUNCTIONS:

@@ -3,7 +3,7 @@ arguments, wrong states, FMU-state juggling) against each FMU, checked call by c
 Python model of the state machine (fmu_random_worker.py). Each model runs in a child process
 with a time limit, so a crash or a hang fails the test.
 
-Sequences per model: ``--sequences N`` or env IPM_FMU_SEQUENCES (default 500, so 3000 in all;
+Sequences per FMU: ``--sequences N`` or env IPM_FMU_SEQUENCES (default 500, so 3500 in all;
 use 100000 for a soak run)."""
 
 import json
@@ -13,14 +13,14 @@ import sys
 
 import pytest
 
-from fmu_support import MODELS
+from fmu_support import UNITS
 
 WORKER = pathlib.Path(__file__).with_name("fmu_random_worker.py")
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", UNITS)
 def test_random_call_sequences_respect_the_state_machine(extracted, sequences, model):
-    seed = 1000 + MODELS.index(model)
+    seed = 1000 + UNITS.index(model)
     limit = 60 + 0.05 * sequences
     try:
         run = subprocess.run(

@@ -65,3 +65,34 @@ def test_stop_on_fall_ends_the_run_at_the_fall(extracted, descriptions):
     # Without stop_on_fall the run goes on to the stop time, flagged fallen.
     r = run(extracted, descriptions, "LIPPFM", stop=1.0, **{"init.xd0": 0.35})
     assert r["time"][-1] == pytest.approx(1.0) and bool(r["fallen"][-1])
+
+
+def test_walking_engine_walks_in_fmpys_own_loop(extracted, descriptions):
+    # fmpy picks its own communication step here (the 1 ms stepSize doubled to 16 ms for the
+    # 10 s default experiment); the engine integrates any step exactly.
+    r = simulate_fmu(
+        extracted["WalkingEngine"],
+        model_description=descriptions["WalkingEngine"],
+        validate=False,
+        start_values={"command.vx": 0.1, "command.start": True},
+        output=["com.x", "steps.done", "fallen", "foot.left.x"],
+    )
+    assert r["time"][-1] == pytest.approx(10.0)
+    assert not r["fallen"].any()
+    assert r["steps.done"][-1] >= 15, r["steps.done"][-1]
+    # 0.1 m/s for about 9 s after the 0.5 s initialisation: roughly 0.9 m.
+    assert 0.6 < r["com.x"][-1] < 1.1, r["com.x"][-1]
+
+
+def test_walking_engine_stop_on_fall_ends_the_run_at_the_fall(extracted, descriptions):
+    r = simulate_fmu(
+        extracted["WalkingEngine"],
+        model_description=descriptions["WalkingEngine"],
+        validate=False,
+        start_values={"stop_on_fall": True, "engine.recovery": "none", "push.fx": 80.0},
+        stop_time=5.0,
+        output_interval=0.01,
+        output=["fallen", "com.x"],
+    )
+    assert bool(r["fallen"][-1])
+    assert 0.0 < r["time"][-1] < 2.0, "fmpy stops at fmi2LastSuccessfulTime"

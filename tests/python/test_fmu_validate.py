@@ -9,10 +9,10 @@ import zipfile
 
 import pytest
 
-from fmu_support import MODELS
+from fmu_support import ENGINE, MODELS, UNITS
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", UNITS)
 def test_fmpy_validate_reports_no_problem(fmu_dir, model):
     from fmpy.validation import validate_fmu
 
@@ -24,7 +24,7 @@ def fmutool():
     return str(exe) if exe.exists() else shutil.which("fmutool")
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", UNITS)
 def test_fmutool_check_finds_the_fmu_compliant(fmu_dir, model, tmp_path):
     tool = fmutool()
     assert tool, "fmutool (fmu-manipulation-toolbox) is not installed"
@@ -37,7 +37,7 @@ def test_fmutool_check_finds_the_fmu_compliant(fmu_dir, model, tmp_path):
     assert "ERROR" not in out, out
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", UNITS)
 def test_archive_holds_description_and_renamed_binary(fmu_dir, model):
     with zipfile.ZipFile(fmu_dir / f"{model}.fmu") as z:
         names = sorted(z.namelist())
@@ -45,7 +45,7 @@ def test_archive_holds_description_and_renamed_binary(fmu_dir, model):
     assert all("\\" not in n for n in names)
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", UNITS)
 def test_description_declares_the_capabilities_and_experiment(descriptions, model):
     md = descriptions[model]
     cs = md.coSimulation
@@ -57,12 +57,13 @@ def test_description_declares_the_capabilities_and_experiment(descriptions, mode
     assert not cs.canBeInstantiatedOnlyOncePerProcess
     assert md.generationDateAndTime == "2026-12-13T00:00:00Z"
     e = md.defaultExperiment
-    assert (float(e.startTime), float(e.stopTime), float(e.stepSize)) == (0.0, 5.0, 0.001)
+    stop = 10.0 if model == ENGINE else 5.0
+    assert (float(e.startTime), float(e.stopTime), float(e.stepSize)) == (0.0, stop, 0.001)
     assert [c.name for c in md.logCategories] == ["logEvents", "logStatusWarning", "logStatusError", "logStatusFatal", "logAll"]
 
 
 def test_guids_differ_between_models(descriptions):
-    guids = [descriptions[m].guid for m in MODELS]
+    guids = [descriptions[m].guid for m in UNITS]
     assert len(set(guids)) == len(guids)
 
 
@@ -76,9 +77,32 @@ def test_units_carry_si_exponents(descriptions):
 def test_outputs_declare_their_direct_feedthrough(descriptions):
     md = descriptions["LIPPFM"]
     deps = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md.outputs}
-    assert deps["zmp"] == ["input.cop"]
-    assert deps["cmp"] == ["input.cop", "input.tau_w"]
+    assert deps["zmp"] == ["input.anchor", "input.cop"]
+    assert deps["cmp"] == ["input.anchor", "input.cop", "input.tau_w"]
     assert deps["cp"] == [] and deps["state.com.x"] == []
     assert sorted(v.variable.name for v in md.initialUnknowns) == sorted(
         v.name for v in md.modelVariables if v.causality == "output"
     )
+
+
+def test_walking_engine_declares_its_interface(descriptions):
+    md = descriptions[ENGINE]
+    v = {x.name: x for x in md.modelVariables}
+    for name in ["command.vx", "command.vy", "command.start", "command.stop", "push.fx", "push.fy"]:
+        assert v[name].causality == "input", name
+    for name in ["com.x", "zmp_ref.x", "zmp.x", "cp.x", "foot.left.x", "foot.right.y", "swing.z",
+                 "state", "strategy", "state.code", "strategy.code", "joint.left.knee", "fallen",
+                 "cmd.cop.x", "cmd.tau.y", "cmd.anchor.x"]:
+        assert v[name].causality == "output", name
+        assert v[name].start is None, f"{name}: a calculated output declares no start"
+    assert v["state.code"].type == "Integer" and v["estimator.seed"].type == "Integer"
+    assert v["engine.plant"].start == "internal" and v["engine.model"].start == "lippfm"
+    assert v["stop_on_fall"].type == "Boolean" and v["stop_on_fall"].causality == "parameter"
+    deps = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md.outputs}
+    assert "plant.x" in deps["cmd.cop.x"] and deps["com.x"] == []
+
+
+def test_root_model_description_is_the_packaged_walking_engine_description(fmu_dir):
+    root = (pathlib.Path(__file__).resolve().parents[2] / "modelDescription.xml").read_bytes()
+    with zipfile.ZipFile(fmu_dir / f"{ENGINE}.fmu") as z:
+        assert z.read("modelDescription.xml") == root, "regenerate: cargo run -p ipm-fmu --bin ipm-fmu-package -- --write-root-description"

@@ -1,0 +1,257 @@
+//! The model unit's snapshot bytes: its configuration, inputs and every field of the
+//! simulator, in a fixed order (see [`super::codec`]). The model inside the simulator is not
+//! written: it is a pure function of the model kind and the simulator's parameters, rebuilt on
+//! reading. Decoding validates every value and names the first problem.
+
+use super::codec::{Fail, Reader, Writer};
+use super::model::{parse_control, Binding, ModelUnit};
+use crate::model::{Model, ModelKind, MAX_STATES};
+use crate::run::{Control, FallReason, Monitor, Outcome, Simulator};
+use crate::strategy::{balance, StrategySet};
+
+fn kind_tag(kind: ModelKind) -> u8 {
+    ModelKind::ALL.iter().position(|k| *k == kind).unwrap_or(0) as u8
+}
+
+fn encode_simulator(w: &mut Writer, sim: &Simulator) {
+    // Exhaustive destructuring: a new Simulator field fails to compile here until it is written.
+    let Simulator {
+        model: _,
+        params,
+        control,
+        state,
+        t0,
+        steps,
+        external,
+        applied,
+        memory,
+        monitor,
+    } = sim;
+    w.params(params);
+    match control {
+        Control::Strategy(set) => {
+            w.u8(0);
+            let StrategySet { ankle, hip, height } = *set;
+            for b in [ankle, hip, height] {
+                w.bool(b);
+            }
+        }
+        Control::External => {
+            w.u8(1);
+            for _ in 0..3 {
+                w.bool(false);
+            }
+        }
+    }
+    w.u32(MAX_STATES as u32);
+    for v in state.iter() {
+        w.f64(*v);
+    }
+    w.f64(*t0);
+    w.u64(*steps);
+    w.input(external);
+    w.input(applied);
+    let balance::Memory { bang } = *memory;
+    w.u8(bang as u8);
+    let Monitor {
+        outcome,
+        at_rest,
+        peak_cop,
+        peak_torque,
+        peak_theta,
+        peak_zdd,
+        clamped_inputs,
+    } = *monitor;
+    match outcome {
+        Outcome::Running => {
+            w.u8(0);
+            w.f64(0.0);
+            w.u8(0);
+        }
+        Outcome::Recovered { time } => {
+            w.u8(1);
+            w.f64(time);
+            w.u8(0);
+        }
+        Outcome::Fallen { time, reason } => {
+            w.u8(2);
+            w.f64(time);
+            w.u8(reason as u8);
+        }
+    }
+    w.bool(at_rest);
+    for v in [peak_cop, peak_torque, peak_theta, peak_zdd] {
+        w.f64(v);
+    }
+    w.u64(clamped_inputs);
+}
+
+const REASONS: [FallReason; 5] = [
+    FallReason::CapturePointBeyondReach,
+    FallReason::ComFarOutsideFoot,
+    FallReason::FlywheelAngleLimit,
+    FallReason::HeightRange,
+    FallReason::NotFinite,
+];
+
+fn decode_simulator(r: &mut Reader<'_>, kind: ModelKind) -> Result<Simulator, Fail> {
+    let params = r.params("simulator parameters")?;
+    let model = Model::new(kind, &params).map_err(|e| format!("simulator parameters: {e}"))?;
+    let tag = r.u8("control")?;
+    let set = StrategySet {
+        ankle: r.bool("control")?,
+        hip: r.bool("control")?,
+        height: r.bool("control")?,
+    };
+    let control = match tag {
+        0 => {
+            set.check(kind).map_err(|e| format!("control: {e}"))?;
+            Control::Strategy(set)
+        }
+        1 => Control::External,
+        t => return Err(format!("control: unknown tag {t}")),
+    };
+    let n = r.u32("state size")? as usize;
+    if n != MAX_STATES {
+        return Err(format!("state size {n}, this build has {MAX_STATES}"));
+    }
+    let mut state = crate::model::State::zeros();
+    for v in state.iter_mut() {
+        // Any value, NaN included: a fallen run's state is restored exactly as it was.
+        *v = r.f64("state")?;
+    }
+    let t0 = r.finite("t0")?;
+    let steps = r.u64("steps")?;
+    let external = r.input("external input", true)?;
+    let applied = r.input("applied input", false)?;
+    let bang = r.u8("controller memory")? as i8;
+    if !(-1..=1).contains(&bang) {
+        return Err(format!("controller memory: bang {bang} is not -1, 0 or 1"));
+    }
+    let outcome_tag = r.u8("outcome")?;
+    let time = r.f64("outcome time")?;
+    let reason = r.u8("fall reason")?;
+    let outcome = match outcome_tag {
+        0 => Outcome::Running,
+        1 => Outcome::Recovered { time },
+        2 => Outcome::Fallen {
+            time,
+            reason: *REASONS
+                .get(usize::from(reason))
+                .ok_or_else(|| format!("fall reason: unknown tag {reason}"))?,
+        },
+        t => return Err(format!("outcome: unknown tag {t}")),
+    };
+    let at_rest = r.bool("at rest")?;
+    let peaks = [
+        r.f64("peaks")?,
+        r.f64("peaks")?,
+        r.f64("peaks")?,
+        r.f64("peaks")?,
+    ];
+    let clamped_inputs = r.u64("clamped inputs")?;
+    Ok(Simulator {
+        model,
+        params,
+        control,
+        state,
+        t0,
+        steps,
+        external,
+        applied,
+        memory: balance::Memory { bang },
+        monitor: Monitor {
+            outcome,
+            at_rest,
+            peak_cop: peaks[0],
+            peak_torque: peaks[1],
+            peak_theta: peaks[2],
+            peak_zdd: peaks[3],
+            clamped_inputs,
+        },
+    })
+}
+
+/// Appends the unit's bytes.
+pub(super) fn encode_unit(unit: &ModelUnit, out: &mut Vec<u8>) {
+    let mut w = Writer(std::mem::take(out));
+    w.u8(kind_tag(unit.kind));
+    w.params(&unit.params);
+    w.f64(unit.x0);
+    w.f64(unit.xd0);
+    w.text(&unit.strategy);
+    w.bool(unit.stop_on_fall);
+    w.input(&unit.input);
+    w.f64(unit.anchor);
+    match &unit.sim {
+        Some(sim) => {
+            w.bool(true);
+            encode_simulator(&mut w, sim);
+        }
+        None => w.bool(false),
+    }
+    *out = w.0;
+}
+
+/// Reads a unit of `template`'s model from `bytes` (all of them).
+pub(super) fn decode_unit(bytes: &[u8], template: &ModelUnit) -> Result<ModelUnit, Fail> {
+    let mut r = Reader::new(bytes);
+    let kind = template.kind;
+    let tag = r.u8("model")?;
+    if tag != kind_tag(kind) {
+        return Err(format!(
+            "the state is of model tag {tag}, this instance is {kind}"
+        ));
+    }
+    let mut unit = template.clone();
+    unit.params = r.params("parameters")?;
+    for (binding, what) in [(Binding::X0, "init.x0"), (Binding::Xd0, "init.xd0")] {
+        let value = r.f64(what)?;
+        let vr = unit
+            .variables()
+            .iter()
+            .find(|v| v.binding == binding)
+            .map(|v| v.vr);
+        let vr = vr.ok_or_else(|| format!("{what}: not in the variable table"))?;
+        unit.set_real(vr, value, false).map_err(|e| e.to_string())?;
+    }
+    let strategy = r.text("strategy")?;
+    parse_control(kind, &strategy).map_err(|e| format!("strategy: {e}"))?;
+    unit.strategy = strategy;
+    unit.stop_on_fall = r.bool("stop_on_fall")?;
+    unit.input = r.input("inputs", true)?;
+    unit.anchor = r.finite("anchor")?;
+    unit.sim = if r.bool("simulator present")? {
+        Some(decode_simulator(&mut r, kind)?)
+    } else {
+        None
+    };
+    r.finish("the model unit")?;
+    Ok(unit)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_is_bit_exact_for_every_model() {
+        for kind in ModelKind::ALL {
+            let mut unit = ModelUnit::new(kind);
+            unit.anchor = 0.03;
+            unit.initialize(0.25).ok();
+            if let Some(sim) = unit.sim.as_mut() {
+                sim.advance(0.1234);
+            }
+            let mut bytes = Vec::new();
+            encode_unit(&unit, &mut bytes);
+            let back = decode_unit(&bytes, &ModelUnit::new(kind))
+                .unwrap_or_else(|e| panic!("{kind}: {e}"));
+            assert_eq!(back, unit, "{kind}");
+            let mut again = Vec::new();
+            encode_unit(&back, &mut again);
+            assert_eq!(again, bytes, "{kind}");
+            assert!(decode_unit(&bytes[..bytes.len() - 1], &ModelUnit::new(kind)).is_err());
+        }
+    }
+}
