@@ -21,4 +21,6 @@ pub mod params;
 pub mod run;
 pub mod strategy;
 pub mod study;
+#[cfg(feature = "telemetry")]
+pub mod telemetry;
 pub mod unit;

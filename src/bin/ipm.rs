@@ -40,6 +40,9 @@ enum Command {
         out: PathBuf,
         #[command(flatten)]
         study: StudyArgs,
+        #[cfg(feature = "telemetry")]
+        #[command(flatten)]
+        telemetry: ipm::telemetry::cli::StudyTelemetryArgs,
     },
     /// Build the FMU library and package one .fmu per balance model.
     Fmu {
@@ -54,7 +57,13 @@ enum Command {
         /// Result CSV.
         #[arg(long, default_value = "out/cosim/results.csv")]
         out: PathBuf,
+        #[cfg(feature = "telemetry")]
+        #[command(flatten)]
+        telemetry: ipm::telemetry::cli::CosimTelemetryArgs,
     },
+    /// Record telemetry from Zenoh into MCAP and Rerun files (or salvage a crashed MCAP).
+    #[cfg(feature = "telemetry")]
+    Record(ipm::telemetry::cli::RecordArgs),
     /// List every parameter with its default, range and meaning.
     Params,
 }
@@ -164,7 +173,10 @@ impl StudyArgs {
     }
 }
 
-fn run_study(out: &Path, args: &StudyArgs) -> CliResult {
+fn run_study(
+    out: &Path,
+    args: &StudyArgs,
+) -> Result<study::StudyResults, Box<dyn std::error::Error>> {
     let cfg = args.config()?;
     study::output::check_writable(out)?;
     let start = Instant::now();
@@ -194,7 +206,7 @@ fn run_study(out: &Path, args: &StudyArgs) -> CliResult {
         files.len(),
         out.display()
     );
-    Ok(())
+    Ok(res)
 }
 
 fn run_fmu(out: &Path) -> CliResult {
@@ -257,14 +269,36 @@ fn main() -> ExitCode {
             // Validate the study arguments before the (long) FMU build.
             match study.config() {
                 Err(e) => Err(e),
-                Ok(_) => {
-                    run_fmu(&out.join("fmu")).and_then(|_| run_study(&out.join("study"), study))
-                }
+                Ok(_) => run_fmu(&out.join("fmu"))
+                    .and_then(|_| run_study(&out.join("study"), study).map(|_| ())),
             }
         }
-        Command::Study { out, study } => run_study(out, study),
+        Command::Study {
+            out,
+            study,
+            #[cfg(feature = "telemetry")]
+            telemetry,
+        } => {
+            let res = run_study(out, study);
+            #[cfg(feature = "telemetry")]
+            let res = res.and_then(|r| ipm::telemetry::cli::after_study(telemetry, &r).map(|_| r));
+            res.map(|_| ())
+        }
         Command::Fmu { out } => run_fmu(out),
-        Command::Cosim { system, out } => run_cosim(system, out),
+        Command::Cosim {
+            system,
+            out,
+            #[cfg(feature = "telemetry")]
+            telemetry,
+        } => {
+            #[cfg(feature = "telemetry")]
+            let after = |()| ipm::telemetry::cli::after_cosim(telemetry, out);
+            #[cfg(not(feature = "telemetry"))]
+            let after = Ok;
+            run_cosim(system, out).and_then(after)
+        }
+        #[cfg(feature = "telemetry")]
+        Command::Record(args) => ipm::telemetry::cli::record(args),
         Command::Params => list_params(),
     };
     match result {

@@ -1,0 +1,364 @@
+//! Recording without Zenoh: a run-loop observer writing straight into sinks, the study's chosen
+//! runs (re-run with that observer) and a co-simulation's result CSV.
+//!
+//! The study records either the bisection's two edge runs of every (model, strategy set), the
+//! last recovered and the first fallen initial velocity at `x0` (the most informative pair:
+//! they bracket the largest recoverable push), or every grid run. Runs are deterministic, so a
+//! re-run reproduces the study's numbers exactly.
+
+use std::path::Path;
+
+use serde::Serialize;
+use serde_json::{json, Map, Value};
+
+use super::format::{Event, RunParams, Signal};
+use super::keys::sanitize;
+use super::publisher::{Publisher, PublisherConfig, PublisherStats};
+use super::rows::RowBuffer;
+use super::session::TelemetrySession;
+use super::signals::{model_signals, unit_of, EventDetector};
+use super::sink::Sink;
+use super::TelemetryError;
+use crate::model::ModelKind;
+use crate::params::Params;
+use crate::run::{run_case, Observer, Sample};
+use crate::strategy::StrategySet;
+use crate::study::StudyResults;
+
+/// Samples per batch handed to the sinks.
+const BATCH: usize = 1000;
+
+/// An observer that writes one unit's samples and events into a sink; the first sink error is
+/// kept (and later samples dropped) so the simulation itself never fails.
+pub struct DirectRecorder<'a> {
+    sink: &'a mut dyn Sink,
+    rows: RowBuffer,
+    detector: EventDetector,
+    run: String,
+    unit: String,
+    event_seq: u64,
+    samples: u64,
+    error: Option<TelemetryError>,
+}
+
+impl<'a> DirectRecorder<'a> {
+    /// Writes the parameters, then records `signals` of every sample.
+    pub fn new(
+        sink: &'a mut dyn Sink,
+        run: &str,
+        unit: &str,
+        signals: Vec<Signal>,
+        params: Value,
+    ) -> Self {
+        let error = sink
+            .params(&RunParams {
+                run: run.into(),
+                unit: unit.into(),
+                signals: signals.clone(),
+                params,
+                software: super::software(),
+            })
+            .err();
+        Self {
+            sink,
+            rows: RowBuffer::new(run, unit, signals, BATCH),
+            detector: EventDetector::default(),
+            run: run.into(),
+            unit: unit.into(),
+            event_seq: 0,
+            samples: 0,
+            error,
+        }
+    }
+
+    fn flush(&mut self) {
+        if let Some(b) = self.rows.take() {
+            if self.error.is_none() {
+                self.error = self.sink.state(&b).err();
+            }
+        }
+    }
+
+    /// Writes what is buffered; the samples recorded, or the first sink error.
+    pub fn finish(mut self) -> Result<u64, TelemetryError> {
+        self.flush();
+        match self.error.take() {
+            Some(e) => Err(e),
+            None => Ok(self.samples),
+        }
+    }
+}
+
+impl Observer for DirectRecorder<'_> {
+    fn on_sample(&mut self, s: &Sample) {
+        self.samples += 1;
+        self.rows.push_sample(s);
+        let kinds: Vec<_> = self.detector.detect(s).collect();
+        for kind in kinds {
+            self.flush();
+            let e = Event {
+                run: self.run.clone(),
+                unit: self.unit.clone(),
+                seq: self.event_seq,
+                time: s.time,
+                kind,
+                detail: String::new(),
+            };
+            self.event_seq += 1;
+            if self.error.is_none() {
+                self.error = self.sink.event(&e).err();
+            }
+        }
+        if self.rows.is_full() {
+            self.flush();
+        }
+    }
+}
+
+/// Which study runs to record.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunSelection {
+    /// The bisection's last recovered and first fallen run of each (model, set).
+    Edges,
+    /// Every grid run.
+    Grid,
+}
+
+/// One run to re-run and record.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ChosenRun {
+    /// Unit name (a key chunk): `lipm_ankle_recovered`, `lipm_ankle_x0.02_v-0.3`.
+    pub unit: String,
+    /// Model.
+    pub model: ModelKind,
+    /// Strategy set.
+    pub set: StrategySet,
+    /// Initial COM position, m.
+    pub x0: f64,
+    /// Initial COM velocity, m/s.
+    pub xd0: f64,
+    /// `recovered` / `fallen` for bisection edges, `grid` otherwise.
+    pub role: &'static str,
+}
+
+/// The runs `selection` picks from a study's results.
+pub fn chosen_runs(res: &StudyResults, selection: RunSelection) -> Vec<ChosenRun> {
+    let tag =
+        |m: ModelKind, s: StrategySet| sanitize(&format!("{}_{}", m.name(), s)).replace('+', "-");
+    match selection {
+        RunSelection::Edges => res
+            .combos
+            .iter()
+            .flat_map(|c| {
+                let b = c.bisection;
+                [("recovered", b.recovered), ("fallen", b.fallen)]
+                    .into_iter()
+                    .filter_map(move |(role, v)| {
+                        v.map(|xd0| ChosenRun {
+                            unit: format!("{}_{role}", tag(c.model, c.set)),
+                            model: c.model,
+                            set: c.set,
+                            x0: b.x0,
+                            xd0,
+                            role,
+                        })
+                    })
+            })
+            .collect(),
+        RunSelection::Grid => res
+            .cases
+            .iter()
+            .map(|r| ChosenRun {
+                unit: format!(
+                    "{}_x{}_v{}",
+                    tag(r.case.model, r.case.set),
+                    r.case.x0,
+                    r.case.xd0
+                ),
+                model: r.case.model,
+                set: r.case.set,
+                x0: r.case.x0,
+                xd0: r.case.xd0,
+                role: "grid",
+            })
+            .collect(),
+    }
+}
+
+/// The parameters announced for a chosen run: model, strategies, initial condition, role and
+/// every robot parameter.
+pub fn run_params(run: &ChosenRun, p: &Params) -> Value {
+    let mut m = Map::new();
+    m.insert("model".into(), json!(run.model.name()));
+    m.insert("strategies".into(), json!(run.set.to_string()));
+    m.insert("x0".into(), json!(run.x0));
+    m.insert("xdot0".into(), json!(run.xd0));
+    m.insert("role".into(), json!(run.role));
+    for (name, v) in p.entries() {
+        m.insert(name.into(), json!(v));
+    }
+    Value::Object(m)
+}
+
+/// Re-runs the chosen study runs into `sink`; the number of samples written.
+pub fn record_study(
+    res: &StudyResults,
+    selection: RunSelection,
+    run_id: &str,
+    sink: &mut dyn Sink,
+) -> Result<u64, TelemetryError> {
+    let mut total = 0;
+    for run in chosen_runs(res, selection) {
+        let signals = model_signals(run.model)
+            .into_iter()
+            .map(|(s, _)| s)
+            .collect();
+        let mut rec = DirectRecorder::new(
+            sink,
+            run_id,
+            &run.unit,
+            signals,
+            run_params(&run, &res.params),
+        );
+        // The study already ran this case successfully, so setup cannot fail here.
+        let ran = run_case(run.model, &res.params, run.set, run.x0, run.xd0, &mut rec);
+        total += rec.finish()?;
+        if let Err(e) = ran {
+            tracing::warn!("re-running {}: {e}", run.unit);
+        }
+    }
+    Ok(total)
+}
+
+/// Re-runs the chosen study runs, each published by its own [`Publisher`] on `session`.
+pub fn publish_study(
+    res: &StudyResults,
+    selection: RunSelection,
+    session: &TelemetrySession,
+    template: &PublisherConfig,
+) -> Result<PublisherStats, TelemetryError> {
+    let mut sum = PublisherStats {
+        subscriber_matched: true,
+        ..Default::default()
+    };
+    for run in chosen_runs(res, selection) {
+        let signals = model_signals(run.model)
+            .into_iter()
+            .map(|(s, _)| s)
+            .collect();
+        let mut cfg = template.clone();
+        cfg.unit = run.unit.clone();
+        let mut p = Publisher::with_session(session, cfg, signals, run_params(&run, &res.params))?;
+        if let Err(e) = run_case(run.model, &res.params, run.set, run.x0, run.xd0, &mut p) {
+            tracing::warn!("re-running {}: {e}", run.unit);
+        }
+        let s = p.close();
+        sum.samples += s.samples;
+        sum.samples_sent += s.samples_sent;
+        sum.samples_dropped += s.samples_dropped;
+        sum.batches_sent += s.batches_sent;
+        sum.events_sent += s.events_sent;
+        sum.events_dropped += s.events_dropped;
+        sum.subscriber_matched &= s.subscriber_matched;
+        sum.close_timed_out |= s.close_timed_out;
+        if s.last_error.is_some() {
+            sum.last_error = s.last_error;
+        }
+    }
+    Ok(sum)
+}
+
+/// Records a co-simulation result CSV (`time,inst.var,...`): one unit per instance, every
+/// communication point a sample, units looked up in the model variable tables. The master
+/// writes its CSV at the end of the run, so this runs after it (not live).
+pub fn record_cosim_csv(
+    csv: &Path,
+    run_id: &str,
+    sink: &mut dyn Sink,
+) -> Result<u64, TelemetryError> {
+    let bad = |message: String| TelemetryError::Input {
+        path: csv.to_path_buf(),
+        message,
+    };
+    let text = std::fs::read_to_string(csv).map_err(|source| TelemetryError::Io {
+        path: csv.to_path_buf(),
+        source,
+    })?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| bad("empty file".into()))?
+        .split(',')
+        .collect();
+    if header.first() != Some(&"time") {
+        return Err(bad(format!(
+            "first column is `{}`, expected `time`",
+            header.first().unwrap_or(&"")
+        )));
+    }
+    // Column -> (instance index, signal index within it).
+    let mut instances: Vec<(String, Vec<Signal>, Vec<usize>)> = Vec::new();
+    for (col, name) in header.iter().enumerate().skip(1) {
+        let (inst, var) = name
+            .split_once('.')
+            .ok_or_else(|| bad(format!("column `{name}` is not instance.variable")))?;
+        let pos = match instances.iter().position(|(i, _, _)| i == inst) {
+            Some(p) => p,
+            None => {
+                instances.push((inst.to_string(), Vec::new(), Vec::new()));
+                instances.len() - 1
+            }
+        };
+        instances[pos].1.push(Signal::new(var, unit_of(var)));
+        instances[pos].2.push(col);
+    }
+    let mut rows: Vec<RowBuffer> = instances
+        .iter()
+        .map(|(inst, signals, _)| RowBuffer::new(run_id, &sanitize(inst), signals.clone(), BATCH))
+        .collect();
+    for (inst, signals, _) in &instances {
+        sink.params(&RunParams {
+            run: run_id.into(),
+            unit: sanitize(inst),
+            signals: signals.clone(),
+            params: json!({"source": csv.display().to_string(), "instance": inst}),
+            software: super::software(),
+        })?;
+    }
+    let mut samples = 0;
+    let mut values = Vec::new();
+    for (n, line) in lines.enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let cells: Vec<f64> = line
+            .split(',')
+            .map(|c| c.trim().parse::<f64>().unwrap_or(f64::NAN))
+            .collect();
+        if cells.len() != header.len() {
+            return Err(bad(format!(
+                "line {} has {} cells, the header {}",
+                n + 2,
+                cells.len(),
+                header.len()
+            )));
+        }
+        for ((_, _, cols), buf) in instances.iter().zip(rows.iter_mut()) {
+            values.clear();
+            values.extend(cols.iter().map(|&c| cells[c]));
+            buf.push(cells[0], &values);
+            if buf.is_full() {
+                if let Some(b) = buf.take() {
+                    sink.state(&b)?;
+                }
+            }
+        }
+        samples += 1;
+    }
+    for buf in &mut rows {
+        if let Some(b) = buf.take() {
+            sink.state(&b)?;
+        }
+    }
+    Ok(samples)
+}

@@ -1,0 +1,98 @@
+//! Telemetry (feature `telemetry`): run-loop samples streamed over Zenoh and recorded to MCAP
+//! and Rerun files.
+//!
+//! - [`format`]: the versioned JSON wire format (state batches, events, run parameters).
+//! - [`keys`]: the key space `ipm/<run>/<unit>/{state,event,params}`.
+//! - [`session`]: Zenoh sessions with loopback-only, scouting-off defaults.
+//! - [`publisher`]: [`Publisher`], an [`crate::run::Observer`] that never blocks or fails the
+//!   simulation.
+//! - [`recorder`]: subscribes and writes [`sink::Sink`]s until stopped; [`mcap_sink`] and
+//!   [`rrd_sink`] are the files; [`recover`] salvages an MCAP cut short by a crash.
+//! - [`direct`]: recording without Zenoh (the study's chosen runs, a co-simulation's results).
+//!
+//! This module owns everything that knows Zenoh, MCAP or Rerun; the run loop stays unaware.
+//! The format and the set-up are described for users in `docs/telemetry.md`.
+
+pub mod cli;
+pub mod direct;
+pub mod format;
+pub mod keys;
+pub mod mcap_sink;
+pub mod publisher;
+pub mod recorder;
+pub mod recover;
+pub mod rows;
+pub mod rrd_sink;
+pub mod session;
+pub mod signals;
+pub mod sink;
+
+use std::path::PathBuf;
+
+pub use format::{Event, EventKind, Message, RunParams, Signal, StateBatch};
+pub use publisher::{Publisher, PublisherConfig, PublisherStats};
+pub use recorder::{Recorder, RecorderStats};
+pub use session::{Role, TelemetrySession, ZenohOptions};
+pub use signals::model_signals;
+
+/// Why telemetry could not start, write or finish.
+#[derive(Debug, thiserror::Error)]
+pub enum TelemetryError {
+    /// Zenoh refused (config, open, declare).
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    /// An endpoint that does not parse.
+    #[error("bad zenoh endpoint `{endpoint}`: {reason}")]
+    Endpoint {
+        /// The endpoint given.
+        endpoint: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// A run id or unit name that cannot be a key chunk.
+    #[error(transparent)]
+    Key(#[from] keys::KeyError),
+    /// A file could not be created or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// Writing or reading an MCAP file failed.
+    #[error("MCAP {path}: {message}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+    /// Writing a Rerun file failed.
+    #[error("Rerun {path}: {message}")]
+    Rerun {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+    /// Bad input for direct recording (a co-simulation CSV).
+    #[error("{path}: {message}")]
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Versions written into every file and parameter announcement.
+pub fn software() -> serde_json::Value {
+    serde_json::json!({
+        "ipm": env!("CARGO_PKG_VERSION"),
+        "format": format!("{}/{}", format::FORMAT, format::VERSION),
+        "zenoh": "1.10.2",
+        "mcap": "0.26",
+        "rerun": "0.36.3",
+    })
+}

@@ -1,0 +1,393 @@
+//! The Zenoh [`Publisher`]: a run-loop [`Observer`] that batches samples and streams them.
+//!
+//! The simulation thread only appends numbers to column buffers; every full batch (or, at the
+//! latest, every `max_delay` of wall time) moves through a bounded queue to a sender thread
+//! that encodes JSON and puts it with congestion control `Block`. When that queue is full the
+//! batch is dropped and counted, so the simulation is never held up by the network and never
+//! fails because of it: [`Publisher::close`] reports what was sent and what was lost.
+//! It is `Send`, starts Zenoh only when constructed (an FMU builds one only when its telemetry
+//! is switched on) and frees everything at `close` or drop.
+
+use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use serde_json::Value;
+use zenoh::qos::CongestionControl;
+use zenoh::Wait;
+
+use super::format::{encode_event, encode_params, encode_state, Event, EventKind, RunParams};
+use super::format::{Signal, StateBatch};
+use super::keys::{check_chunk, key, Stream};
+use super::rows::RowBuffer;
+use super::session::{Role, TelemetrySession, ZenohOptions};
+use super::signals::EventDetector;
+use super::TelemetryError;
+use crate::run::{Observer, Sample};
+
+/// How a publisher batches and where it connects.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PublisherConfig {
+    /// Run id (a key chunk).
+    pub run: String,
+    /// Unit name (a key chunk), e.g. the model or the FMU instance name.
+    pub unit: String,
+    /// Where the session listens and connects (ignored by [`Publisher::with_session`]).
+    pub zenoh: ZenohOptions,
+    /// Samples per batch message.
+    pub batch_len: usize,
+    /// A partial batch is sent once its first sample is this old (wall time).
+    pub max_delay: Duration,
+    /// Batches the queue to the sender thread holds before new ones are dropped.
+    pub queue_len: usize,
+    /// At start, wait up to this long for a subscriber to match (0: do not wait).
+    pub wait_for_subscriber: Duration,
+    /// At close, wait up to this long for queued batches to go out.
+    pub close_timeout: Duration,
+}
+
+impl PublisherConfig {
+    /// Defaults: 1000 samples per batch, 50 ms max delay, 256 queued batches, no wait for a
+    /// subscriber, 5 s to drain at close; the session connects to `tcp/127.0.0.1:7447`.
+    pub fn new(run: impl Into<String>, unit: impl Into<String>) -> Self {
+        Self {
+            run: run.into(),
+            unit: unit.into(),
+            zenoh: ZenohOptions::default(),
+            batch_len: 1000,
+            max_delay: Duration::from_millis(50),
+            queue_len: 256,
+            wait_for_subscriber: Duration::ZERO,
+            close_timeout: Duration::from_secs(5),
+        }
+    }
+}
+
+/// What a publisher did, reported by [`Publisher::close`].
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct PublisherStats {
+    /// Samples handed to the publisher.
+    pub samples: u64,
+    /// Samples put on the network.
+    pub samples_sent: u64,
+    /// Samples lost: queue full, a failed put, or still queued when close timed out.
+    pub samples_dropped: u64,
+    /// Batch messages put.
+    pub batches_sent: u64,
+    /// Events put.
+    pub events_sent: u64,
+    /// Events lost.
+    pub events_dropped: u64,
+    /// Whether a subscriber matched within `wait_for_subscriber` (always true if not waited).
+    pub subscriber_matched: bool,
+    /// The last put error, if any.
+    pub last_error: Option<String>,
+    /// Whether close gave up waiting for the sender thread.
+    pub close_timed_out: bool,
+}
+
+enum Outgoing {
+    State(StateBatch),
+    Event(Event),
+}
+
+/// Streams one unit's samples and events on `ipm/<run>/<unit>/{state,event}` and serves its
+/// parameters on `ipm/<run>/<unit>/params`.
+pub struct Publisher {
+    rows: RowBuffer,
+    run: String,
+    unit: String,
+    detector: EventDetector,
+    event_seq: u64,
+    batch_started: Option<Instant>,
+    max_delay: Duration,
+    close_timeout: Duration,
+    tx: Option<SyncSender<Outgoing>>,
+    done: Option<Receiver<PublisherStats>>,
+    worker: Option<JoinHandle<()>>,
+    own_session: Option<TelemetrySession>,
+    stats: PublisherStats,
+}
+
+impl Publisher {
+    /// Opens its own Zenoh session from `config.zenoh` and starts publishing. `signals` fixes
+    /// the columns (see [`super::signals::model_signals`]); `params` is a JSON object
+    /// announced once and served to late recorders.
+    pub fn open(
+        config: PublisherConfig,
+        signals: Vec<Signal>,
+        params: Value,
+    ) -> Result<Self, TelemetryError> {
+        check_chunk("run id", &config.run)?;
+        check_chunk("unit name", &config.unit)?;
+        let session = TelemetrySession::open(&config.zenoh, Role::Publisher)?;
+        let mut p = Self::with_session(&session, config, signals, params)?;
+        p.own_session = Some(session);
+        Ok(p)
+    }
+
+    /// Publishes on an existing session (several units of one process share it).
+    pub fn with_session(
+        session: &TelemetrySession,
+        config: PublisherConfig,
+        signals: Vec<Signal>,
+        params: Value,
+    ) -> Result<Self, TelemetryError> {
+        check_chunk("run id", &config.run)?;
+        check_chunk("unit name", &config.unit)?;
+        let z = &session.session;
+        let zerr = |what: &str| {
+            let what = what.to_string();
+            move |e: zenoh::Error| TelemetryError::Zenoh(format!("{what}: {e}"))
+        };
+        let (run, unit) = (config.run.as_str(), config.unit.as_str());
+        let state_key = key(run, unit, Stream::State);
+        let declare = |k: String| {
+            z.declare_publisher(k.clone())
+                .congestion_control(CongestionControl::Block)
+                .wait()
+                .map_err(zerr(&format!("declaring a publisher on {k}")))
+        };
+        let state = declare(state_key.clone())?;
+        let events = declare(key(run, unit, Stream::Event))?;
+        let params_key = key(run, unit, Stream::Params);
+        let announce = encode_params(&RunParams {
+            run: run.to_string(),
+            unit: unit.to_string(),
+            signals: signals.clone(),
+            params,
+            software: super::software(),
+        });
+        let served = announce.clone();
+        let reply_key = params_key.clone();
+        let queryable = z
+            .declare_queryable(params_key.clone())
+            .callback(move |q| {
+                if let Err(e) = q.reply(reply_key.clone(), served.clone()).wait() {
+                    tracing::warn!("replying to a params query: {e}");
+                }
+            })
+            .wait()
+            .map_err(zerr(&format!("declaring the queryable {params_key}")))?;
+        let mut stats = PublisherStats {
+            subscriber_matched: true,
+            ..Default::default()
+        };
+        if !config.wait_for_subscriber.is_zero() {
+            stats.subscriber_matched = wait_for_match(&state, config.wait_for_subscriber);
+            if !stats.subscriber_matched {
+                tracing::warn!(
+                    "no subscriber on {state_key} after {:?}; publishing anyway",
+                    config.wait_for_subscriber
+                );
+            }
+        }
+        z.put(params_key.clone(), announce)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(zerr(&format!("announcing {params_key}")))?;
+
+        let (tx, rx) = mpsc::sync_channel::<Outgoing>(config.queue_len.max(1));
+        let (done_tx, done_rx) = mpsc::channel();
+        let worker = std::thread::Builder::new()
+            .name(format!("ipm-pub-{unit}"))
+            .spawn(move || {
+                let _queryable = queryable;
+                let mut s = PublisherStats::default();
+                for msg in rx {
+                    match msg {
+                        Outgoing::State(b) => match state.put(encode_state(&b)).wait() {
+                            Ok(()) => {
+                                s.samples_sent += b.len() as u64;
+                                s.batches_sent += 1;
+                            }
+                            Err(e) => {
+                                s.samples_dropped += b.len() as u64;
+                                s.last_error = Some(e.to_string());
+                            }
+                        },
+                        Outgoing::Event(e) => match events.put(encode_event(&e)).wait() {
+                            Ok(()) => s.events_sent += 1,
+                            Err(err) => {
+                                s.events_dropped += 1;
+                                s.last_error = Some(err.to_string());
+                            }
+                        },
+                    }
+                }
+                let _ = done_tx.send(s);
+            })
+            .map_err(|e| TelemetryError::Zenoh(format!("starting the sender thread: {e}")))?;
+        Ok(Self {
+            rows: RowBuffer::new(run, unit, signals, config.batch_len),
+            run: run.to_string(),
+            unit: unit.to_string(),
+            detector: EventDetector::default(),
+            event_seq: 0,
+            batch_started: None,
+            max_delay: config.max_delay,
+            close_timeout: config.close_timeout,
+            tx: Some(tx),
+            done: Some(done_rx),
+            worker: Some(worker),
+            own_session: None,
+            stats,
+        })
+    }
+
+    /// The signals, in column order.
+    pub fn signals(&self) -> &[Signal] {
+        self.rows.signals()
+    }
+
+    /// Adds one sample given as values in signal order (engines and FMUs that read their
+    /// variables themselves). Never blocks on the network.
+    pub fn push(&mut self, time: f64, values: &[f64]) {
+        self.note_sample();
+        self.rows.push(time, values);
+        self.maybe_send();
+    }
+
+    /// Sends an event now (after the samples buffered so far). Never blocks on the network.
+    pub fn event(&mut self, time: f64, kind: EventKind, detail: &str) {
+        self.flush();
+        let e = Event {
+            run: self.run.clone(),
+            unit: self.unit.clone(),
+            seq: self.event_seq,
+            time,
+            kind,
+            detail: detail.to_string(),
+        };
+        self.event_seq += 1;
+        if let Some(tx) = &self.tx {
+            if tx.try_send(Outgoing::Event(e)).is_err() {
+                self.stats.events_dropped += 1;
+            }
+        }
+    }
+
+    /// Sends the buffered samples now, however few.
+    pub fn flush(&mut self) {
+        self.batch_started = None;
+        if let Some(b) = self.rows.take() {
+            self.enqueue(b);
+        }
+    }
+
+    /// Counters so far (sent counts arrive with [`Publisher::close`]).
+    pub fn stats(&self) -> &PublisherStats {
+        &self.stats
+    }
+
+    /// Sends what is buffered, waits up to `close_timeout` for the queue to drain, closes its
+    /// own session and reports.
+    pub fn close(mut self) -> PublisherStats {
+        self.shutdown()
+    }
+
+    fn shutdown(&mut self) -> PublisherStats {
+        self.flush();
+        drop(self.tx.take());
+        let mut stats = self.stats.clone();
+        if let Some(done) = self.done.take() {
+            match done.recv_timeout(self.close_timeout) {
+                Ok(w) => {
+                    stats.samples_sent = w.samples_sent;
+                    stats.batches_sent = w.batches_sent;
+                    stats.events_sent = w.events_sent;
+                    stats.samples_dropped += w.samples_dropped;
+                    stats.events_dropped += w.events_dropped;
+                    stats.last_error = w.last_error.or(stats.last_error);
+                    if let Some(h) = self.worker.take() {
+                        let _ = h.join();
+                    }
+                }
+                Err(_) => {
+                    // The sender is stuck in a blocked put: leave it, count what is unsent.
+                    stats.close_timed_out = true;
+                    stats.samples_dropped = stats.samples - stats.samples_sent;
+                }
+            }
+        }
+        if let Some(s) = self.own_session.take() {
+            s.close();
+        }
+        self.stats = stats.clone();
+        stats
+    }
+
+    fn note_sample(&mut self) {
+        self.stats.samples += 1;
+        if self.batch_started.is_none() {
+            self.batch_started = Some(Instant::now());
+        }
+    }
+
+    fn maybe_send(&mut self) {
+        // Checking the clock costs ~20 ns: do it once every 64 samples only.
+        let late = self.rows.len().is_multiple_of(64)
+            && self
+                .batch_started
+                .is_some_and(|t| t.elapsed() >= self.max_delay);
+        if self.rows.is_full() || late {
+            self.flush();
+        }
+    }
+
+    fn enqueue(&mut self, b: StateBatch) {
+        let n = b.len() as u64;
+        let Some(tx) = &self.tx else {
+            self.stats.samples_dropped += n;
+            return;
+        };
+        match tx.try_send(Outgoing::State(b)) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                self.stats.samples_dropped += n;
+            }
+        }
+    }
+}
+
+fn wait_for_match(p: &zenoh::pubsub::Publisher<'_>, limit: Duration) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        if p.matching_status().wait().is_ok_and(|m| m.matching()) {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    false
+}
+
+impl Observer for Publisher {
+    /// Buffers the sample and sends the events it implies (push start/end, recovered, fallen).
+    fn on_sample(&mut self, sample: &Sample) {
+        self.note_sample();
+        self.rows.push_sample(sample);
+        let events: Vec<EventKind> = self.detector.detect(sample).collect();
+        for kind in events {
+            self.event(sample.time, kind, "");
+        }
+        self.maybe_send();
+    }
+}
+
+impl Drop for Publisher {
+    fn drop(&mut self) {
+        if self.tx.is_some() {
+            let s = self.shutdown();
+            if s.samples_dropped > 0 {
+                tracing::warn!(
+                    "telemetry {}/{}: {} of {} samples not sent",
+                    self.run,
+                    self.unit,
+                    s.samples_dropped,
+                    s.samples
+                );
+            }
+        }
+    }
+}

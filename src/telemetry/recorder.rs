@@ -1,0 +1,320 @@
+//! The recorder: subscribes to a key expression and writes every message into sinks until
+//! stopped.
+//!
+//! [`Ingest`] is the network-free core: it checks each message against its key, counts and
+//! skips malformed or foreign ones, notices gaps in the sequence numbers and writes the rest.
+//! [`Recorder`] feeds it from a Zenoh subscriber through a bounded queue (when the files fall
+//! behind, the queue fills and the back-pressure reaches the publishers, whose puts use
+//! congestion control `Block`), asks a unit's parameters from its queryable when it joins
+//! late, and checkpoints the files about once a second so that a crash loses at most that.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender};
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use zenoh::Wait;
+
+use super::format::{decode, Message};
+use super::keys::{self, Stream};
+use super::session::{Role, TelemetrySession, ZenohOptions};
+use super::sink::{Sink, Sinks};
+use super::TelemetryError;
+
+/// What a recorder saw.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct RecorderStats {
+    /// Messages received (good or not).
+    pub messages: u64,
+    /// Samples written.
+    pub samples: u64,
+    /// State batches written.
+    pub batches: u64,
+    /// Events written.
+    pub events: u64,
+    /// Parameter sets written (one per unit).
+    pub params: u64,
+    /// Messages skipped because they did not decode or did not match their key.
+    pub malformed: u64,
+    /// Messages skipped because their key is outside `ipm/<run>/<unit>/<stream>`.
+    pub foreign: u64,
+    /// Messages known missing from gaps in the sequence numbers.
+    pub missing_messages: u64,
+    /// The last skip reason.
+    pub last_skip: Option<String>,
+}
+
+#[derive(Default)]
+struct UnitSeen {
+    next_state: u64,
+    next_event: u64,
+    params: bool,
+}
+
+/// Checks, counts and writes messages (no network).
+pub struct Ingest {
+    sinks: Sinks,
+    stats: RecorderStats,
+    units: HashMap<(String, String), UnitSeen>,
+}
+
+impl Ingest {
+    /// Writes into `sinks`.
+    pub fn new(sinks: Sinks) -> Self {
+        Self {
+            sinks,
+            stats: RecorderStats::default(),
+            units: HashMap::new(),
+        }
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> &RecorderStats {
+        &self.stats
+    }
+
+    fn skip(&mut self, foreign: bool, key: &str, why: String) {
+        if foreign {
+            self.stats.foreign += 1;
+        } else {
+            self.stats.malformed += 1;
+        }
+        let n = self.stats.foreign + self.stats.malformed;
+        // The first ten skips are logged, then one in a thousand: a flood must not drown the log.
+        if n <= 10 || n.is_multiple_of(1000) {
+            tracing::warn!("skipped message #{n} on `{key}`: {why}");
+        }
+        self.stats.last_skip = Some(format!("{key}: {why}"));
+    }
+
+    /// Handles one message; `Ok(Some((run, unit)))` when a unit without parameters showed up
+    /// (the caller may ask for them). Errors are sink errors only (the files cannot be written).
+    pub fn handle(
+        &mut self,
+        key: &str,
+        payload: &[u8],
+    ) -> Result<Option<(String, String)>, TelemetryError> {
+        self.stats.messages += 1;
+        let Some((run, unit, stream)) = keys::parse(key) else {
+            self.skip(true, key, "key outside ipm/<run>/<unit>/<stream>".into());
+            return Ok(None);
+        };
+        let msg = match decode(payload) {
+            Ok(m) => m,
+            Err(e) => {
+                self.skip(false, key, e.to_string());
+                return Ok(None);
+            }
+        };
+        let (mrun, munit) = msg.origin();
+        let kind_ok = matches!(
+            (&msg, stream),
+            (Message::State(_), Stream::State)
+                | (Message::Event(_), Stream::Event)
+                | (Message::Params(_), Stream::Params)
+        );
+        if mrun != run || munit != unit || !kind_ok {
+            let why = format!(
+                "the message is a {} of {mrun}/{munit}, the key says {} of {run}/{unit}",
+                match &msg {
+                    Message::State(_) => "state",
+                    Message::Event(_) => "event",
+                    Message::Params(_) => "params",
+                },
+                stream.as_str()
+            );
+            self.skip(false, key, why);
+            return Ok(None);
+        }
+        let id = (run.to_string(), unit.to_string());
+        let is_new = !self.units.contains_key(&id);
+        let seen = self.units.entry(id.clone()).or_default();
+        match &msg {
+            Message::State(b) => {
+                if b.seq > seen.next_state {
+                    self.stats.missing_messages += b.seq - seen.next_state;
+                }
+                seen.next_state = seen.next_state.max(b.seq + 1);
+                self.sinks.state(b)?;
+                self.stats.batches += 1;
+                self.stats.samples += b.len() as u64;
+            }
+            Message::Event(e) => {
+                if e.seq > seen.next_event {
+                    self.stats.missing_messages += e.seq - seen.next_event;
+                }
+                seen.next_event = seen.next_event.max(e.seq + 1);
+                self.sinks.event(e)?;
+                self.stats.events += 1;
+            }
+            Message::Params(p) => {
+                // Announced once and served on request: keep the first copy only.
+                if !seen.params {
+                    seen.params = true;
+                    self.sinks.params(p)?;
+                    self.stats.params += 1;
+                }
+            }
+        }
+        let wants_params = is_new && !matches!(msg, Message::Params(_));
+        Ok(wants_params.then_some(id))
+    }
+
+    /// Makes the files crash-safe up to now.
+    pub fn checkpoint(&mut self) -> Result<(), TelemetryError> {
+        self.sinks.checkpoint()
+    }
+
+    /// Finishes every file; their paths.
+    pub fn finish(&mut self) -> Result<Vec<PathBuf>, TelemetryError> {
+        self.sinks.finish_all()
+    }
+}
+
+/// Where and what a recorder subscribes to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecorderConfig {
+    /// Key expression, e.g. `ipm/**` or `ipm/run1/**`.
+    pub key_expr: String,
+    /// Session endpoints (default: listen on `tcp/127.0.0.1:7447`).
+    pub zenoh: ZenohOptions,
+    /// Messages queued between Zenoh and the files before back-pressure.
+    pub queue_len: usize,
+    /// Wall time between checkpoints of the files.
+    pub checkpoint_every: Duration,
+}
+
+impl RecorderConfig {
+    /// Defaults: 1024 queued messages, a checkpoint every second.
+    pub fn new(key_expr: impl Into<String>) -> Self {
+        Self {
+            key_expr: key_expr.into(),
+            zenoh: ZenohOptions::default(),
+            queue_len: 1024,
+            checkpoint_every: Duration::from_secs(1),
+        }
+    }
+}
+
+type Incoming = (String, Vec<u8>);
+
+/// A Zenoh subscriber writing into sinks.
+pub struct Recorder {
+    session: TelemetrySession,
+    subscriber: Option<zenoh::pubsub::Subscriber<()>>,
+    tx: SyncSender<Incoming>,
+    rx: Receiver<Incoming>,
+    ingest: Ingest,
+    checkpoint_every: Duration,
+}
+
+impl Recorder {
+    /// Opens the session and subscribes.
+    pub fn start(config: &RecorderConfig, sinks: Sinks) -> Result<Self, TelemetryError> {
+        let session = TelemetrySession::open(&config.zenoh, Role::Recorder)?;
+        let (tx, rx) = mpsc::sync_channel::<Incoming>(config.queue_len.max(1));
+        let cb_tx = tx.clone();
+        let subscriber = session
+            .session
+            .declare_subscriber(config.key_expr.clone())
+            .callback(move |s| {
+                let payload = s.payload().to_bytes().into_owned();
+                // Blocking here when the queue is full is the back-pressure we want.
+                let _ = cb_tx.send((s.key_expr().as_str().to_string(), payload));
+            })
+            .wait()
+            .map_err(|e| {
+                TelemetryError::Zenoh(format!("subscribing to `{}`: {e}", config.key_expr))
+            })?;
+        Ok(Self {
+            session,
+            subscriber: Some(subscriber),
+            tx,
+            rx,
+            ingest: Ingest::new(sinks),
+            checkpoint_every: config.checkpoint_every,
+        })
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> &RecorderStats {
+        self.ingest.stats()
+    }
+
+    fn ask_params(&self, run: &str, unit: &str) {
+        let key = keys::key(run, unit, Stream::Params);
+        let tx = self.tx.clone();
+        let asked = self
+            .session
+            .session
+            .get(key.clone())
+            .callback(move |reply| {
+                if let Ok(s) = reply.result() {
+                    let payload = s.payload().to_bytes().into_owned();
+                    let _ = tx.try_send((s.key_expr().as_str().to_string(), payload));
+                }
+            })
+            .wait();
+        if let Err(e) = asked {
+            tracing::warn!("asking {key}: {e}");
+        }
+    }
+
+    fn handle(&mut self, (key, payload): Incoming) -> Result<(), TelemetryError> {
+        if let Some((run, unit)) = self.ingest.handle(&key, &payload)? {
+            self.ask_params(&run, &unit);
+        }
+        Ok(())
+    }
+
+    /// Records until `stop` is set (or, with `until`, until that many samples arrived), then
+    /// stops subscribing, writes what is queued and finishes the files.
+    pub fn run(
+        mut self,
+        stop: &AtomicBool,
+        until_samples: Option<u64>,
+    ) -> Result<(RecorderStats, Vec<PathBuf>), TelemetryError> {
+        let mut last_checkpoint = Instant::now();
+        let result = loop {
+            if stop.load(Ordering::SeqCst)
+                || until_samples.is_some_and(|n| self.ingest.stats().samples >= n)
+            {
+                break Ok(());
+            }
+            match self.rx.recv_timeout(Duration::from_millis(100)) {
+                Ok(m) => {
+                    if let Err(e) = self.handle(m) {
+                        break Err(e);
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break Ok(()),
+            }
+            if last_checkpoint.elapsed() >= self.checkpoint_every {
+                last_checkpoint = Instant::now();
+                if let Err(e) = self.ingest.checkpoint() {
+                    break Err(e);
+                }
+            }
+        };
+        if let Some(s) = self.subscriber.take() {
+            let _ = s.undeclare().wait();
+        }
+        let mut result = result;
+        if result.is_ok() {
+            while let Ok(m) = self.rx.try_recv() {
+                if let Err(e) = self.handle(m) {
+                    result = Err(e);
+                    break;
+                }
+            }
+        }
+        let finished = self.ingest.finish();
+        let stats = self.ingest.stats().clone();
+        self.session.clone().close();
+        result?;
+        Ok((stats, finished?))
+    }
+}

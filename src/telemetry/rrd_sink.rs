@@ -1,0 +1,244 @@
+//! Rerun recording (.rrd): scalar time series on the `sim_time` timeline, events as text
+//! logs, the pendulum as simple 3D primitives.
+//!
+//! Entities (application id `ipm`): `/plots/<run>/<unit>/<group>/<field>` one Scalars series
+//! per signal (`com.x` -> `com/x`), sent column-wise with `send_columns`, one call per signal
+//! and batch; `/events/<run>/<unit>` TextLog (fallen at WARN level); `/params/<run>/<unit>` a
+//! static TextDocument with the parameters as JSON; and, where the unit has `com.x` and
+//! `com.z`, `/world/<run>/<unit>/leg` (line strip ankle -> COM), `/world/<run>/<unit>/com`
+//! (point) and `/world/<run>/<unit>/ground` (CoP and capture point on the ground, z = 0),
+//! thinned to one pose per 10 ms of simulation time. Frame: x forward, z up, y = 0 (sagittal).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use re_sdk::log::TimeColumn;
+use re_sdk::{RecordingStream, RecordingStreamBuilder};
+use re_sdk_types::archetypes::{LineStrips3D, Points3D, Scalars, TextDocument, TextLog};
+use re_sdk_types::components::{Color, LineStrip3D, TextLogLevel};
+
+use super::format::{Event, EventKind, RunParams, StateBatch};
+use super::sink::{create_new_file, Sink};
+use super::TelemetryError;
+
+/// Timeline of every temporal row.
+pub const TIMELINE: &str = "sim_time";
+/// Application id (a Rerun blueprint applies only to a matching id).
+pub const APPLICATION_ID: &str = "ipm";
+/// Simulation time between two 3D poses, s.
+const WORLD_EVERY: f64 = 0.01;
+
+/// Writes telemetry into a Rerun .rrd file.
+pub struct RrdSink {
+    rec: Option<RecordingStream>,
+    path: PathBuf,
+    /// Simulation time of the last 3D pose per (run, unit).
+    last_pose: HashMap<(String, String), f64>,
+}
+
+fn entity_part(name: &str) -> String {
+    name.replace('.', "/")
+}
+
+impl RrdSink {
+    /// Creates the file at `path`, or at a numbered free name if it exists (never overwrites).
+    /// `recording` names the recording (a run id, or a label for several runs).
+    pub fn create(path: &Path, recording: &str) -> Result<Self, TelemetryError> {
+        // Reserve the name atomically; Rerun's file sink then writes into the empty file.
+        let (file, path) = create_new_file(path)?;
+        drop(file);
+        let rec = RecordingStreamBuilder::new(APPLICATION_ID)
+            .recording_name(recording)
+            .save(&path)
+            .map_err(|e| TelemetryError::Rerun {
+                path: path.clone(),
+                message: e.to_string(),
+            })?;
+        Ok(Self {
+            rec: Some(rec),
+            path,
+            last_pose: HashMap::new(),
+        })
+    }
+
+    /// The file being written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn rec(&self) -> Result<&RecordingStream, TelemetryError> {
+        self.rec
+            .as_ref()
+            .ok_or_else(|| self.err("the file is already finished"))
+    }
+
+    fn err(&self, message: impl ToString) -> TelemetryError {
+        TelemetryError::Rerun {
+            path: self.path.clone(),
+            message: message.to_string(),
+        }
+    }
+
+    fn send_world(&mut self, b: &StateBatch) -> Result<(), TelemetryError> {
+        let col = |name: &str| b.signals.iter().position(|s| s.name == name);
+        let (Some(ix), Some(iz)) = (col("com.x"), col("com.z")) else {
+            return Ok(());
+        };
+        let (izmp, icp) = (col("zmp"), col("cp"));
+        let k = (b.run.clone(), b.unit.clone());
+        let mut last = self.last_pose.get(&k).copied().unwrap_or(f64::NEG_INFINITY);
+        let rows: Vec<usize> = (0..b.len())
+            .filter(|&r| {
+                let t = b.time[r];
+                let take = t >= last + WORLD_EVERY - 1e-12;
+                if take {
+                    last = t;
+                }
+                take
+            })
+            .collect();
+        if rows.is_empty() {
+            return Ok(());
+        }
+        self.last_pose.insert(k, last);
+        let times: Vec<f64> = rows.iter().map(|&r| b.time[r]).collect();
+        let at = |c: usize, r: usize| b.values[c][r] as f32;
+        let com: Vec<[f32; 3]> = rows.iter().map(|&r| [at(ix, r), 0.0, at(iz, r)]).collect();
+        let strips: Vec<LineStrip3D> = com
+            .iter()
+            .map(|c| LineStrip3D::from([[0.0f32, 0.0, 0.0], *c]))
+            .collect();
+        let base = format!("world/{}/{}", b.run, b.unit);
+        let rec = self.rec()?;
+        let index = || [TimeColumn::new_duration_secs(TIMELINE, times.clone())];
+        let ser = |e: re_sdk::SerializationError| TelemetryError::Rerun {
+            path: self.path.clone(),
+            message: e.to_string(),
+        };
+        let send = |path: String, cols: Vec<re_sdk::SerializedComponentColumn>| {
+            rec.send_columns(path, index(), cols)
+                .map_err(|e| TelemetryError::Rerun {
+                    path: self.path.clone(),
+                    message: e.to_string(),
+                })
+        };
+        send(
+            format!("{base}/com"),
+            Points3D::update_fields()
+                .with_positions(com.clone())
+                .columns_of_unit_batches()
+                .map_err(ser)?
+                .collect(),
+        )?;
+        send(
+            format!("{base}/leg"),
+            LineStrips3D::update_fields()
+                .with_strips(strips)
+                .columns_of_unit_batches()
+                .map_err(ser)?
+                .collect(),
+        )?;
+        if let (Some(izmp), Some(icp)) = (izmp, icp) {
+            let ground: Vec<[f32; 3]> = rows
+                .iter()
+                .flat_map(|&r| [[at(izmp, r), 0.0, 0.0], [at(icp, r), 0.0, 0.0]])
+                .collect();
+            let colors: Vec<Color> = rows
+                .iter()
+                .flat_map(|_| [Color::from_rgb(230, 120, 20), Color::from_rgb(30, 120, 230)])
+                .collect();
+            send(
+                format!("{base}/ground"),
+                Points3D::update_fields()
+                    .with_positions(ground)
+                    .with_colors(colors)
+                    .columns(std::iter::repeat_n(2, rows.len()))
+                    .map_err(ser)?
+                    .collect(),
+            )?;
+        }
+        Ok(())
+    }
+}
+
+impl Sink for RrdSink {
+    fn params(&mut self, p: &RunParams) -> Result<(), TelemetryError> {
+        let text = serde_json::to_string_pretty(&serde_json::json!({
+            "run": p.run, "unit": p.unit, "params": p.params, "signals": p.signals, "software": p.software,
+        }))
+        .unwrap_or_default();
+        self.rec()?
+            .log_static(
+                format!("params/{}/{}", p.run, p.unit),
+                &TextDocument::new(text),
+            )
+            .map_err(|e| self.err(e))
+    }
+
+    fn state(&mut self, b: &StateBatch) -> Result<(), TelemetryError> {
+        if b.is_empty() {
+            return Ok(());
+        }
+        {
+            let rec = self.rec()?;
+            let index = [TimeColumn::new_duration_secs(
+                TIMELINE,
+                b.time.iter().copied(),
+            )];
+            for (s, col) in b.signals.iter().zip(&b.values) {
+                let cols = Scalars::new(col.iter().copied())
+                    .columns_of_unit_batches()
+                    .map_err(|e| self.err(e))?;
+                rec.send_columns(
+                    format!("plots/{}/{}/{}", b.run, b.unit, entity_part(&s.name)),
+                    index.clone(),
+                    cols,
+                )
+                .map_err(|e| self.err(e))?;
+            }
+        }
+        self.send_world(b)
+    }
+
+    fn event(&mut self, e: &Event) -> Result<(), TelemetryError> {
+        let text = if e.detail.is_empty() {
+            e.kind.as_str().to_string()
+        } else {
+            format!("{}: {}", e.kind.as_str(), e.detail)
+        };
+        let level = if e.kind == EventKind::Fallen {
+            TextLogLevel::WARN
+        } else {
+            TextLogLevel::INFO
+        };
+        let cols = TextLog::new(text)
+            .with_level(level)
+            .columns_of_unit_batches()
+            .map_err(|err| self.err(err))?;
+        self.rec()?
+            .send_columns(
+                format!("events/{}/{}", e.run, e.unit),
+                [TimeColumn::new_duration_secs(TIMELINE, [e.time])],
+                cols,
+            )
+            .map_err(|err| self.err(err))
+    }
+
+    fn checkpoint(&mut self) -> Result<(), TelemetryError> {
+        self.rec()?
+            .flush_with_timeout(Duration::from_secs(5))
+            .map_err(|e| self.err(e))
+    }
+
+    fn finish(&mut self) -> Result<PathBuf, TelemetryError> {
+        let Some(rec) = self.rec.take() else {
+            return Ok(self.path.clone());
+        };
+        let flushed = rec.flush_with_timeout(Duration::from_secs(30));
+        // Dropping the stream writes the footer.
+        drop(rec);
+        flushed.map_err(|e| self.err(e))?;
+        Ok(self.path.clone())
+    }
+}

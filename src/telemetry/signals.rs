@@ -1,0 +1,131 @@
+//! Signals of a run-loop [`Sample`]: names and units from the unit's variable table, values
+//! from the sample, and the events a sample sequence implies (push start/end, recovered,
+//! fallen).
+
+use crate::model::ModelKind;
+use crate::run::Sample;
+use crate::unit::{model_variables, Binding, InputField, OutputField};
+
+use super::format::{EventKind, Signal};
+
+/// Reads one signal's value out of a sample.
+pub type Extractor = fn(&Sample) -> f64;
+
+fn flag(b: bool) -> f64 {
+    if b {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+/// The value of an output field in a sample (the applied input for `applied.*`).
+fn output_extractor(f: OutputField) -> Extractor {
+    match f {
+        OutputField::X => |s| s.outputs.x,
+        OutputField::Xd => |s| s.outputs.xd,
+        OutputField::Z => |s| s.outputs.z,
+        OutputField::Zd => |s| s.outputs.zd,
+        OutputField::Zmp => |s| s.outputs.zmp,
+        OutputField::Cp => |s| s.outputs.cp,
+        OutputField::Cmp => |s| s.outputs.cmp,
+        OutputField::ThetaW => |s| s.outputs.theta_w,
+        OutputField::ThetaWDot => |s| s.outputs.theta_w_dot,
+        OutputField::AppliedCop => |s| s.input.cop,
+        OutputField::AppliedTau => |s| s.input.tau_w,
+        OutputField::AppliedZdd => |s| s.input.zdd,
+        OutputField::Recovered => |s| flag(s.at_rest),
+        OutputField::Fallen => |s| flag(s.fallen),
+    }
+}
+
+/// The signals a model's unit streams, with their extractors: every output of its variable
+/// table (`com.x`, ..., `applied.*`, `recovered`, `fallen`) plus the push force `input.push`.
+/// State variables are left out: the outputs already carry the physics, and a sample has no
+/// raw state.
+pub fn model_signals(kind: ModelKind) -> Vec<(Signal, Extractor)> {
+    model_variables(kind)
+        .into_iter()
+        .filter_map(|v| {
+            let ex: Extractor = match v.binding {
+                Binding::Out(f) => output_extractor(f),
+                Binding::In(InputField::Push) => |s| s.input.push,
+                _ => return None,
+            };
+            Some((Signal::new(v.name, v.unit), ex))
+        })
+        .collect()
+}
+
+/// The unit of a signal name in any model's variable table (for streams that carry names
+/// only, such as a co-simulation CSV); empty if no table has it.
+pub fn unit_of(name: &str) -> &'static str {
+    ModelKind::ALL
+        .iter()
+        .flat_map(|k| model_variables(*k))
+        .find(|v| v.name == name)
+        .map_or("", |v| v.unit)
+}
+
+/// Finds the events implied by successive samples.
+#[derive(Debug, Clone, Default)]
+pub struct EventDetector {
+    last: Option<(bool, bool, bool)>,
+}
+
+impl EventDetector {
+    /// Events at this sample: push start/end on the push force leaving/reaching zero, recovered
+    /// when the criterion starts to hold, fallen when the run falls.
+    pub fn detect(&mut self, s: &Sample) -> impl Iterator<Item = EventKind> {
+        let now = (s.input.push != 0.0, s.at_rest, s.fallen);
+        let (push, rest, fallen) = self.last.unwrap_or((false, false, false));
+        self.last = Some(now);
+        [
+            (now.0 && !push, EventKind::PushStart),
+            (!now.0 && push, EventKind::PushEnd),
+            (now.1 && !rest, EventKind::Recovered),
+            (now.2 && !fallen, EventKind::Fallen),
+        ]
+        .into_iter()
+        .filter_map(|(hit, kind)| hit.then_some(kind))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Input, Outputs};
+
+    #[test]
+    fn lipm_signals_come_from_the_variable_table_with_units() {
+        let sig = model_signals(ModelKind::Lipm);
+        let names: Vec<&str> = sig.iter().map(|(s, _)| s.name.as_str()).collect();
+        assert!(names.contains(&"com.x") && names.contains(&"input.push"));
+        assert!(!names.contains(&"flywheel.theta"), "LIPM has no flywheel");
+        let x = sig.iter().find(|(s, _)| s.name == "com.x").unwrap();
+        assert_eq!(x.0.unit, "m");
+        assert_eq!(unit_of("applied.tau_w"), "N.m");
+    }
+
+    #[test]
+    fn push_and_recovery_edges_become_events() {
+        let mut d = EventDetector::default();
+        let mut s = Sample {
+            time: 0.0,
+            outputs: Outputs::default(),
+            input: Input::default(),
+            at_rest: false,
+            fallen: false,
+        };
+        assert_eq!(d.detect(&s).count(), 0);
+        s.input.push = 10.0;
+        assert_eq!(d.detect(&s).collect::<Vec<_>>(), vec![EventKind::PushStart]);
+        s.input.push = 0.0;
+        s.at_rest = true;
+        assert_eq!(
+            d.detect(&s).collect::<Vec<_>>(),
+            vec![EventKind::PushEnd, EventKind::Recovered]
+        );
+        assert_eq!(d.detect(&s).count(), 0);
+    }
+}

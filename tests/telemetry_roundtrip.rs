@@ -1,0 +1,284 @@
+//! End to end in one process: publisher -> Zenoh (TCP loopback) -> recorder -> MCAP + RRD, read
+//! back with the mcap crate; plus crash salvage, full disk, malformed messages and no
+//! overwrite, without the network.
+
+use std::io::{Cursor, Seek, SeekFrom, Write};
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use ipm::model::ModelKind;
+use ipm::params::Params;
+use ipm::run::{run_case, Observer, Sample};
+use ipm::strategy::StrategySet;
+use ipm::telemetry::mcap_sink::McapSink;
+use ipm::telemetry::recorder::{Ingest, RecorderConfig};
+use ipm::telemetry::recover::recover_mcap;
+use ipm::telemetry::rrd_sink::RrdSink;
+use ipm::telemetry::sink::{Sink, Sinks};
+use ipm::telemetry::{
+    format, model_signals, Publisher, PublisherConfig, Recorder, StateBatch, ZenohOptions,
+};
+
+struct Collect(Vec<Sample>);
+impl Observer for Collect {
+    fn on_sample(&mut self, s: &Sample) {
+        self.0.push(*s);
+    }
+}
+
+fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a loopback port");
+    l.local_addr().expect("local address").port()
+}
+
+const ANKLE: StrategySet = StrategySet {
+    ankle: true,
+    hip: false,
+    height: false,
+};
+
+fn reference() -> Vec<Sample> {
+    let mut c = Collect(Vec::new());
+    run_case(ModelKind::Lipm, &Params::default(), ANKLE, 0.0, 0.1, &mut c).expect("runs");
+    c.0
+}
+
+/// (topic, json) of every message in an MCAP file.
+fn read_mcap(path: &PathBuf) -> Vec<(String, serde_json::Value, u64, u64)> {
+    let bytes = std::fs::read(path).expect("read mcap");
+    mcap::MessageStream::new(&bytes)
+        .expect("an MCAP file")
+        .map(|m| {
+            let m = m.expect("a message");
+            (
+                m.channel.topic.clone(),
+                serde_json::from_slice(&m.data).expect("json"),
+                m.log_time,
+                m.publish_time,
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn every_published_sample_reaches_mcap_with_the_simulations_values() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let expected = reference();
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+
+    let mut sinks = Sinks::new();
+    sinks.push(Box::new(
+        McapSink::create(&dir.path().join("run.mcap")).expect("mcap"),
+    ));
+    sinks.push(Box::new(
+        RrdSink::create(&dir.path().join("run.rrd"), "t1").expect("rrd"),
+    ));
+    let mut cfg = RecorderConfig::new("ipm/t1/**");
+    cfg.zenoh = ZenohOptions::listen_on(endpoint.clone());
+    let recorder = Recorder::start(&cfg, sinks).expect("recorder starts");
+    let n = expected.len() as u64;
+    let handle = std::thread::spawn(move || {
+        let stop = AtomicBool::new(false);
+        recorder.run(&stop, Some(n))
+    });
+
+    let mut pc = PublisherConfig::new("t1", "lipm");
+    pc.zenoh = ZenohOptions::connect_to(endpoint);
+    pc.batch_len = 100;
+    pc.wait_for_subscriber = Duration::from_secs(10);
+    let signals = model_signals(ModelKind::Lipm)
+        .into_iter()
+        .map(|(s, _)| s)
+        .collect();
+    let mut p = Publisher::open(
+        pc,
+        signals,
+        serde_json::json!({"model": "lipm", "xdot0": 0.1}),
+    )
+    .expect("publisher starts");
+    run_case(ModelKind::Lipm, &Params::default(), ANKLE, 0.0, 0.1, &mut p).expect("runs");
+    let stats = p.close();
+    assert!(stats.subscriber_matched);
+    assert_eq!(stats.samples, n);
+    assert_eq!(stats.samples_sent, n, "{stats:?}");
+    assert_eq!(stats.samples_dropped, 0);
+
+    let (rstats, files) = handle.join().expect("recorder thread").expect("recording");
+    assert_eq!(rstats.samples, n);
+    assert_eq!(
+        rstats.malformed + rstats.foreign + rstats.missing_messages,
+        0
+    );
+    assert_eq!(files.len(), 2);
+    assert!(std::fs::metadata(&files[1]).expect("rrd").len() > 0);
+
+    let msgs = read_mcap(&files[0]);
+    let states: Vec<_> = msgs.iter().filter(|m| m.0 == "ipm/t1/lipm/state").collect();
+    assert_eq!(states.len(), expected.len());
+    for ((_, v, log, publish), s) in states.iter().zip(&expected) {
+        assert_eq!(v["time"].as_f64(), Some(s.time));
+        assert_eq!(v["com"]["x"].as_f64(), Some(s.outputs.x));
+        assert_eq!(v["com"]["xd"].as_f64(), Some(s.outputs.xd));
+        assert_eq!(v["applied"]["cop"].as_f64(), Some(s.input.cop));
+        assert_eq!(log, publish);
+    }
+    let events: Vec<_> = msgs.iter().filter(|m| m.0 == "ipm/t1/lipm/event").collect();
+    assert!(
+        events.iter().any(|e| e.1["kind"] == "recovered"),
+        "{events:?}"
+    );
+}
+
+fn batch(seq: u64, n: usize) -> StateBatch {
+    let signals = vec![
+        format::Signal::new("com.x", "m"),
+        format::Signal::new("cp", "m"),
+    ];
+    StateBatch {
+        run: "r".into(),
+        unit: "u".into(),
+        seq,
+        signals,
+        time: (0..n)
+            .map(|i| (seq as usize * n + i) as f64 * 1e-3)
+            .collect(),
+        values: vec![(0..n).map(|i| i as f64).collect(), vec![0.5; n]],
+    }
+}
+
+#[test]
+fn a_killed_recording_keeps_its_checkpointed_chunks_and_recovers() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("killed.mcap");
+    let mut sink = McapSink::create(&path).expect("mcap");
+    for seq in 0..20 {
+        sink.state(&batch(seq, 1000)).expect("write");
+    }
+    sink.checkpoint().expect("checkpoint");
+    sink.state(&batch(20, 1000)).expect("write");
+    // As after SIGKILL: no finish, buffers never flushed.
+    std::mem::forget(sink);
+
+    let out = dir.path().join("fixed.mcap");
+    let r = recover_mcap(&path, &out).expect("recovers");
+    assert_eq!(r.messages, 20_000, "{r:?}");
+    assert!(r.metadata >= 1);
+    let msgs = read_mcap(&r.path);
+    assert_eq!(msgs.len(), 20_000);
+    // The salvaged file is complete: it has a summary.
+    let bytes = std::fs::read(&r.path).expect("read");
+    assert!(mcap::Summary::read(&bytes).expect("summary").is_some());
+}
+
+/// A writer that runs out of space after `room` bytes, like a full disk.
+struct FullDisk {
+    inner: Arc<Mutex<Cursor<Vec<u8>>>>,
+    room: u64,
+}
+
+impl Write for FullDisk {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let mut c = self.inner.lock().expect("lock");
+        if c.position() + buf.len() as u64 > self.room {
+            return Err(std::io::Error::from_raw_os_error(28));
+        }
+        c.write(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Seek for FullDisk {
+    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
+        self.inner.lock().expect("lock").seek(pos)
+    }
+}
+
+#[test]
+fn a_full_disk_ends_with_a_clear_error_and_a_salvageable_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let bytes = Arc::new(Mutex::new(Cursor::new(Vec::new())));
+    let disk = FullDisk {
+        inner: Arc::clone(&bytes),
+        room: 400_000,
+    };
+    let mut sink = McapSink::from_writer(disk, "disk.mcap".into()).expect("mcap");
+    let mut err = None;
+    for seq in 0..1000 {
+        if let Err(e) = sink.state(&batch(seq, 1000)) {
+            err = Some(e);
+            break;
+        }
+    }
+    let err = err.expect("the disk fills up").to_string();
+    assert!(
+        err.contains("disk.mcap") && err.contains("--recover"),
+        "{err}"
+    );
+    assert!(sink.finish().is_err(), "finish reports the failure too");
+    drop(sink);
+    // What reached the disk before the error is an MCAP prefix that salvages.
+    let path = dir.path().join("full.mcap");
+    std::fs::write(&path, bytes.lock().expect("lock").get_ref()).expect("write");
+    let r = recover_mcap(&path, &dir.path().join("full-fixed.mcap")).expect("recovers");
+    assert!(r.messages > 0, "{r:?}");
+    assert_eq!(read_mcap(&r.path).len() as u64, r.messages);
+}
+
+#[test]
+fn malformed_and_foreign_messages_are_counted_and_skipped() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut sinks = Sinks::new();
+    sinks.push(Box::new(
+        McapSink::create(&dir.path().join("m.mcap")).expect("mcap"),
+    ));
+    let mut ingest = Ingest::new(sinks);
+    ingest
+        .handle("ipm/r/u/state", b"\xff not json")
+        .expect("no sink error");
+    ingest.handle("elsewhere/x", b"{}").expect("no sink error");
+    ingest
+        .handle("ipm/r/u/state", br#"{"format":"other","version":1}"#)
+        .expect("no sink error");
+    // A valid batch under the wrong key (unit `v`): rejected, not filed under `v`.
+    ingest
+        .handle("ipm/r/v/state", &format::encode_state(&batch(0, 5)))
+        .expect("no sink error");
+    ingest
+        .handle("ipm/r/u/state", &format::encode_state(&batch(0, 5)))
+        .expect("written");
+    ingest
+        .handle("ipm/r/u/state", &format::encode_state(&batch(3, 5)))
+        .expect("written");
+    let s = ingest.stats().clone();
+    assert_eq!((s.malformed, s.foreign), (3, 1), "{s:?}");
+    assert_eq!(s.samples, 10);
+    assert_eq!(s.missing_messages, 2, "seq 1 and 2 never came");
+    let files = ingest.finish().expect("finish");
+    assert_eq!(read_mcap(&files[0]).len(), 10);
+}
+
+#[test]
+fn a_second_recording_never_overwrites_the_first() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("same.mcap");
+    std::fs::write(&path, b"keep me").expect("write");
+    let mut a = McapSink::create(&path).expect("mcap");
+    assert_ne!(a.path(), path.as_path());
+    assert_eq!(
+        a.path().file_name().and_then(|n| n.to_str()),
+        Some("same-1.mcap")
+    );
+    a.finish().expect("finish");
+    assert_eq!(std::fs::read(&path).expect("read"), b"keep me");
+}
+
+#[test]
+fn publisher_is_send() {
+    fn send<T: Send>() {}
+    send::<Publisher>();
+}
