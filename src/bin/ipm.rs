@@ -25,7 +25,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Everything: package every FMU into OUT/fmu and run the study into OUT/study.
+    /// Everything: every FMU into OUT/fmu, the study into OUT/study (with its edge runs recorded
+    /// to MCAP and Rerun), the walking co-simulation example into OUT/cosim.
     All {
         /// Output folder.
         #[arg(long, default_value = "out")]
@@ -234,6 +235,67 @@ fn run_cosim(system: &Path, out: &Path) -> CliResult {
     Ok(())
 }
 
+/// The main job's recordings are regenerated like its other outputs: an old one is replaced
+/// (the recorders themselves never overwrite, so it is removed first).
+#[cfg(feature = "telemetry")]
+fn fresh(path: PathBuf) -> Result<Option<PathBuf>, Box<dyn std::error::Error>> {
+    match std::fs::remove_file(&path) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(format!("cannot replace {}: {e}", path.display()).into()),
+    }
+    Ok(Some(path))
+}
+
+/// Main job: the bisection's edge runs of every (model, set) into OUT/study/edges.{mcap,rrd}.
+#[cfg(feature = "telemetry")]
+fn record_study_edges(out: &Path, res: &study::StudyResults) -> CliResult {
+    let dir = out.join("study");
+    let args = ipm::telemetry::cli::StudyTelemetryArgs {
+        record_mcap: fresh(dir.join("edges.mcap"))?,
+        record_rrd: fresh(dir.join("edges.rrd"))?,
+        run: Some("study".into()),
+        ..Default::default()
+    };
+    ipm::telemetry::cli::after_study(&args, res)
+}
+
+#[cfg(not(feature = "telemetry"))]
+fn record_study_edges(_: &Path, _: &study::StudyResults) -> CliResult {
+    Ok(())
+}
+
+/// Main job: the shipped walking co-simulation (WalkingEngine.fmu on two LIPPFM.fmu) on the
+/// FMUs just packaged into OUT/fmu, results into OUT/cosim.
+fn run_walking_example(out: &Path) -> CliResult {
+    const SYSTEM: &str = include_str!("../../examples/cosim/walking_lippfm.txt");
+    let dir = out.join("cosim");
+    let mut spec =
+        ipm::cosim::SystemSpec::parse(SYSTEM, &dir, "examples/cosim/walking_lippfm.txt")?;
+    for (_, path) in &mut spec.fmus {
+        if let Some(name) = path.file_name() {
+            *path = out.join("fmu").join(name);
+        }
+    }
+    let csv = dir.join("walking_lippfm.csv");
+    let res = ipm::cosim::run_system(&spec, &csv, &dir.join("walking_lippfm.fmus"))?;
+    println!(
+        "cosim: {} steps of the walking example in {}",
+        res.steps,
+        res.csv.display()
+    );
+    #[cfg(feature = "telemetry")]
+    {
+        let args = ipm::telemetry::cli::CosimTelemetryArgs {
+            record_mcap: fresh(dir.join("walking_lippfm.mcap"))?,
+            record_rrd: fresh(dir.join("walking_lippfm.rrd"))?,
+            run: Some("walking".into()),
+        };
+        ipm::telemetry::cli::after_cosim(&args, &csv)?;
+    }
+    Ok(())
+}
+
 fn list_params() -> CliResult {
     println!(
         "{:28} {:>10} {:8} {:>22}  meaning",
@@ -270,7 +332,9 @@ fn main() -> ExitCode {
             match study.config() {
                 Err(e) => Err(e),
                 Ok(_) => run_fmu(&out.join("fmu"))
-                    .and_then(|_| run_study(&out.join("study"), study).map(|_| ())),
+                    .and_then(|_| run_study(&out.join("study"), study))
+                    .and_then(|res| record_study_edges(out, &res))
+                    .and_then(|_| run_walking_example(out)),
             }
         }
         Command::Study {
