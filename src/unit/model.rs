@@ -299,7 +299,7 @@ pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
             "com.x",
             OutputField::X,
             "m",
-            "COM horizontal position, world frame (main mass for TMIPM/MMIPM)",
+            "horizontal position of the whole robot's COM, world frame",
             vec![],
             true,
         ),
