@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="WalkingEngine" guid="{c21fe060-4a3b-84f2-8d1b-0662b044ce87}" description="Hierarchical walking engine: state machine, footstep planner, Eq. 3 ZMP reference, preview control, swing feet, IK, ankle/hip/step push recovery; simulates one of the six balance models per axis or drives an external plant (plant.* in, cmd.* out)" version="0.1.0" license="MIT OR Apache-2.0" generationTool="ipm 0.1.0" generationDateAndTime="2026-12-13T00:00:00Z" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="WalkingEngine" guid="{a51246d1-d225-88e2-b1e4-538a645a6276}" description="Hierarchical walking engine: state machine, footstep planner, Eq. 3 ZMP reference, preview control, swing feet, IK, ankle/hip/step push recovery; simulates one of the six balance models per axis or drives an external plant (plant.* in, cmd.* out)" version="0.1.0" license="MIT OR Apache-2.0" generationTool="ipm 0.1.0" generationDateAndTime="2026-12-13T00:00:00Z" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="WalkingEngine" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -225,7 +225,7 @@
       <Boolean start="false"/>
     </ScalarVariable>
     <ScalarVariable name="command.vx" valueReference="100" description="commanded forward velocity (L_sx = vx (T_ss + T_ds))" causality="input" variability="discrete">
-      <Real unit="m/s" start="0"/>
+      <Real unit="m/s" start="0.1"/>
     </ScalarVariable>
     <ScalarVariable name="command.vy" valueReference="101" description="commanded leftward velocity (L_sy = vy (T_ss + T_ds))" causality="input" variability="discrete">
       <Real unit="m/s" start="0"/>
@@ -272,8 +272,8 @@
     <ScalarVariable name="plant.theta_d_y" valueReference="139" description="external plant flywheel rate (hip roll)" causality="input" variability="continuous">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="command.start" valueReference="10" description="start walking on a rising edge" causality="input" variability="discrete">
-      <Boolean start="false"/>
+    <ScalarVariable name="command.start" valueReference="10" description="start walking on a rising edge (true at initialisation counts as one: by default the engine starts walking)" causality="input" variability="discrete">
+      <Boolean start="true"/>
     </ScalarVariable>
     <ScalarVariable name="command.stop" valueReference="11" description="stop walking (closing step, then Idle) on a rising edge" causality="input" variability="discrete">
       <Boolean start="false"/>

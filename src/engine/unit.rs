@@ -431,7 +431,7 @@ pub fn engine_variables() -> Vec<EngineVariable> {
             RealInput::Vx,
             "command.vx",
             "m/s",
-            0.0,
+            DEFAULT_VX,
             "commanded forward velocity (L_sx = vx (T_ss + T_ds))",
         ),
         (
@@ -504,9 +504,9 @@ pub fn engine_variables() -> Vec<EngineVariable> {
         10,
         Input,
         Discrete,
-        Start::Boolean(Some(false)),
+        Start::Boolean(Some(true)),
         "",
-        "start walking on a rising edge".into(),
+        "start walking on a rising edge (true at initialisation counts as one: by default the engine starts walking)".into(),
         EngineBinding::Start,
     ));
     v.push(row(
@@ -890,6 +890,10 @@ fn real_input_index(b: RealInput) -> Option<usize> {
     })
 }
 
+/// Start value of `command.vx`, m/s: with `command.start` true by default, the default
+/// experiment of WalkingEngine.fmu walks forward instead of standing still.
+pub const DEFAULT_VX: f64 = 0.1;
+
 /// A count as an `fmi2Integer`, saturated (a run would need 68 years of 1 ms steps to get there).
 fn count(n: u64) -> i32 {
     i32::try_from(n).unwrap_or(i32::MAX)
@@ -903,7 +907,7 @@ impl EngineUnit {
             z: 0.45,
             ..PlantState::default()
         };
-        let real = [0.0, 0.0, config.t_ss, config.t_ds, 0.0, 0.0];
+        let real = [DEFAULT_VX, 0.0, config.t_ss, config.t_ds, 0.0, 0.0];
         Self {
             params: Params::default(),
             config,
@@ -911,11 +915,11 @@ impl EngineUnit {
             inputs: UnitInputs {
                 real,
                 plant,
-                start: false,
+                start: true,
                 stop: false,
             },
             inputs_dirty: false,
-            sent: [0.0, 0.0, config.t_ss, config.t_ds],
+            sent: [DEFAULT_VX, 0.0, config.t_ss, config.t_ds],
             last_edges: [false; 2],
             engine: None,
             variables: engine_variables().into(),
