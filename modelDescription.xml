@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="WalkingEngine" guid="{a51246d1-d225-88e2-b1e4-538a645a6276}" description="Hierarchical walking engine: state machine, footstep planner, Eq. 3 ZMP reference, preview control, swing feet, IK, ankle/hip/step push recovery; simulates one of the six balance models per axis or drives an external plant (plant.* in, cmd.* out)" version="0.1.0" license="MIT OR Apache-2.0" generationTool="ipm 0.1.0" generationDateAndTime="2026-12-13T00:00:00Z" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="WalkingEngine" guid="{b624464d-c88b-8fed-8ff1-34abd4ce9b65}" description="Hierarchical walking engine: state machine, footstep planner, Eq. 3 ZMP reference, preview control, swing feet, IK, ankle/hip/step push recovery; simulates one of the six balance models per axis or drives an external plant (plant.* in, cmd.* out)" version="0.1.0" license="MIT OR Apache-2.0" generationTool="ipm 0.1.0" generationDateAndTime="2026-12-13T00:00:00Z" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="WalkingEngine" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -439,6 +439,21 @@
     </ScalarVariable>
     <ScalarVariable name="ik.right.reachable" valueReference="23" description="the right foot target was reachable" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
+    </ScalarVariable>
+    <ScalarVariable name="telemetry.enabled" valueReference="900" description="true: stream every Real output over Zenoh at the start and after every step (off by default; never fails or blocks a step, samples that cannot be sent are counted and reported at fmi2Terminate)" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="telemetry.endpoint" valueReference="900" description="Zenoh endpoint to connect to, tcp/HOST:PORT (the default is where `ipm record` listens)" causality="parameter" variability="fixed" initial="exact">
+      <String start="tcp/127.0.0.1:7447"/>
+    </ScalarVariable>
+    <ScalarVariable name="telemetry.run" valueReference="901" description="run id of the key ipm/&lt;run&gt;/&lt;unit&gt;/...: non-empty, none of / * $ ? # or spaces" causality="parameter" variability="fixed" initial="exact">
+      <String start="fmu"/>
+    </ScalarVariable>
+    <ScalarVariable name="telemetry.unit" valueReference="902" description="unit name of the key ipm/&lt;run&gt;/&lt;unit&gt;/...; empty: the FMI instance name (characters a key cannot hold become _)" causality="parameter" variability="fixed" initial="exact">
+      <String start=""/>
+    </ScalarVariable>
+    <ScalarVariable name="telemetry.wait" valueReference="900" description="at fmi2ExitInitializationMode, wait up to this long for a recorder to subscribe (so the first samples are not lost); streaming starts anyway" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" min="0" max="60" start="2"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

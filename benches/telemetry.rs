@@ -2,8 +2,9 @@
 //!
 //! Prints: raw Zenoh pub/sub messages per second between two sessions over TCP loopback; end
 //! to end samples per second (Publisher -> Zenoh -> Recorder -> MCAP + RRD on disk, and MCAP
-//! only); and the cost per step the Publisher adds to a 1 kHz (dt = 1 ms) simulation, CPU-bound
-//! and as a share of the 1 ms real-time budget.
+//! only; and each file sink alone); and the cost per step the Publisher adds to a 1 kHz
+//! (dt = 1 ms) simulation: paced to real time with the recorder running, and CPU-bound with a
+//! subscriber that only counts and with the full recorder on the same cores.
 //! Run: `cargo bench --features telemetry --bench telemetry` (env IPM_BENCH_SAMPLES, default 2e6).
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -12,12 +13,13 @@ use std::time::{Duration, Instant};
 
 use ipm::model::{BalanceModel, Input, ModelKind};
 use ipm::params::Params;
-use ipm::run::{Control, NoObserver, Observer, Sample, Simulator};
+use ipm::run::{Control, Observer, Sample, Simulator};
 use ipm::strategy::StrategySet;
 use ipm::telemetry::mcap_sink::McapSink;
 use ipm::telemetry::recorder::RecorderConfig;
 use ipm::telemetry::rrd_sink::RrdSink;
-use ipm::telemetry::sink::Sinks;
+use ipm::telemetry::sink::{Sink, Sinks};
+use ipm::telemetry::StateBatch;
 use ipm::telemetry::{
     model_signals, Publisher, PublisherConfig, Recorder, Role, TelemetrySession, ZenohOptions,
 };
@@ -67,6 +69,20 @@ fn raw_zenoh(n: u64) -> f64 {
     n as f64 / start.elapsed().as_secs_f64()
 }
 
+/// Rows of the synthetic samples: full-precision doubles (as a simulation's are), computed
+/// before timing so the benchmark measures telemetry, not `sin`. Long enough that zstd's
+/// window never sees a repeat.
+const TABLE_ROWS: usize = 1 << 16;
+
+fn sample_table(signals: usize) -> Vec<Vec<f64>> {
+    (0..TABLE_ROWS)
+        .map(|i| {
+            let t = i as f64 * 1e-3;
+            (0..signals).map(|k| (t * (k + 1) as f64).sin()).collect()
+        })
+        .collect()
+}
+
 fn end_to_end(n: u64, rrd: bool) -> (f64, u64) {
     let dir = tempfile::tempdir().expect("tempdir");
     let ep = format!("tcp/127.0.0.1:{}", free_port());
@@ -92,15 +108,12 @@ fn end_to_end(n: u64, rrd: bool) -> (f64, u64) {
         .into_iter()
         .map(|(s, _)| s)
         .collect();
-    let mut values = vec![0.0; signals.len()];
+    let table = sample_table(signals.len());
     let mut p = Publisher::open(pc, signals, serde_json::json!({})).expect("publisher");
     let start = Instant::now();
     for i in 0..n {
         let t = i as f64 * 1e-3;
-        for (k, v) in values.iter_mut().enumerate() {
-            *v = (t * (k + 1) as f64).sin();
-        }
-        p.push(t, &values);
+        p.push(t, &table[i as usize % TABLE_ROWS]);
     }
     let stats = p.close();
     let recorded = match h.join() {
@@ -125,7 +138,50 @@ fn end_to_end(n: u64, rrd: bool) -> (f64, u64) {
     )
 }
 
-fn sim_loop(steps: u64, obs: &mut dyn Observer) -> f64 {
+/// One sink alone, fed batches in-process: what each file costs per sample.
+fn sink_only(n: u64, which: &str) -> f64 {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut sink: Box<dyn Sink> = match which {
+        "mcap" => Box::new(McapSink::create(&dir.path().join("s.mcap")).expect("mcap")),
+        _ => Box::new(RrdSink::create(&dir.path().join("s.rrd"), "bench").expect("rrd")),
+    };
+    let signals: Vec<_> = model_signals(ModelKind::Lipm)
+        .into_iter()
+        .map(|(s, _)| s)
+        .collect();
+    let batch_len = 1000;
+    let table = sample_table(signals.len());
+    let start = Instant::now();
+    let mut seq = 0;
+    let mut i = 0u64;
+    while i < n {
+        let time: Vec<f64> = (0..batch_len).map(|k| (i + k) as f64 * 1e-3).collect();
+        let values = (0..signals.len())
+            .map(|c| {
+                (i..i + batch_len)
+                    .map(|r| table[r as usize % TABLE_ROWS][c])
+                    .collect()
+            })
+            .collect();
+        let b = StateBatch {
+            run: "bench".into(),
+            unit: "lipm".into(),
+            seq,
+            signals: signals.clone(),
+            time,
+            values,
+        };
+        sink.state(&b).expect("state");
+        seq += 1;
+        i += batch_len;
+    }
+    sink.finish().expect("finish");
+    n as f64 / start.elapsed().as_secs_f64()
+}
+
+/// A 1 kHz (dt = 1 ms) ELIPPFM simulation with all strategies; `pace` sleeps to real time.
+/// Returns the busy time per step (simulation + observer, without the sleeps), in s.
+fn sim_loop(steps: u64, obs: &mut dyn Observer, pace: bool) -> f64 {
     let set = StrategySet {
         ankle: true,
         hip: true,
@@ -135,7 +191,9 @@ fn sim_loop(steps: u64, obs: &mut dyn Observer) -> f64 {
     let mut sim = Simulator::new(ModelKind::Elippfm, p, Control::Strategy(set), 0.0, 0.2, 0.0)
         .expect("simulator");
     let start = Instant::now();
+    let mut busy = Duration::ZERO;
     for i in 0..steps {
+        let t0 = Instant::now();
         // A push every second keeps the controller busy.
         let push = if i % 1000 < 100 { 20.0 } else { 0.0 };
         let _ = sim.set_external(Input {
@@ -151,28 +209,53 @@ fn sim_loop(steps: u64, obs: &mut dyn Observer) -> f64 {
             fallen: sim.monitor.fallen(),
         });
         sim.advance(p.dt);
+        if pace {
+            busy += t0.elapsed();
+            let next = start + Duration::from_millis(i + 1);
+            if let Some(wait) = next.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+        }
     }
-    start.elapsed().as_secs_f64() / steps as f64
+    if !pace {
+        busy = start.elapsed();
+    }
+    busy.as_secs_f64() / steps as f64
 }
 
-fn slowdown(steps: u64) {
+/// A recorder in this process writing MCAP + RRD (or, with `files` false, only counting what
+/// arrives); returns its endpoint, stop flag and thread.
+type RecorderThread = std::thread::JoinHandle<
+    Result<
+        (ipm::telemetry::RecorderStats, Vec<std::path::PathBuf>),
+        ipm::telemetry::TelemetryError,
+    >,
+>;
+
+fn recorder(dir: &std::path::Path, files: bool) -> (String, Arc<AtomicBool>, RecorderThread) {
     let ep = format!("tcp/127.0.0.1:{}", free_port());
-    let dir = tempfile::tempdir().expect("tempdir");
     let mut sinks = Sinks::new();
-    sinks.push(Box::new(
-        McapSink::create(&dir.path().join("s.mcap")).expect("mcap"),
-    ));
-    sinks.push(Box::new(
-        RrdSink::create(&dir.path().join("s.rrd"), "slow").expect("rrd"),
-    ));
+    if files {
+        sinks.push(Box::new(
+            McapSink::create(&dir.join("s.mcap")).expect("mcap"),
+        ));
+        sinks.push(Box::new(
+            RrdSink::create(&dir.join("s.rrd"), "slow").expect("rrd"),
+        ));
+    }
     let mut cfg = RecorderConfig::new("ipm/**");
     cfg.zenoh = ZenohOptions::listen_on(ep.clone());
     let rec = Recorder::start(&cfg, sinks).expect("recorder");
     let stop = Arc::new(AtomicBool::new(false));
     let s2 = Arc::clone(&stop);
-    let h = std::thread::spawn(move || rec.run(&s2, None));
+    (ep, stop, std::thread::spawn(move || rec.run(&s2, None)))
+}
 
-    let base = sim_loop(steps, &mut NoObserver);
+/// Busy time per step without and with a publisher; (without, with, dropped, recorded).
+fn with_publisher(steps: u64, pace: bool, files: bool) -> (f64, f64, u64, u64) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (ep, stop, h) = recorder(dir.path(), files);
+    let base = sim_loop(steps, &mut Discard, pace);
     let mut pc = PublisherConfig::new("slow", "elippfm");
     pc.zenoh = ZenohOptions::connect_to(ep);
     pc.wait_for_subscriber = Duration::from_secs(10);
@@ -181,19 +264,77 @@ fn slowdown(steps: u64) {
         .map(|(s, _)| s)
         .collect();
     let mut p = Publisher::open(pc, signals, serde_json::json!({})).expect("publisher");
-    let with = sim_loop(steps, &mut p);
+    let with = sim_loop(steps, &mut p, pace);
     let stats = p.close();
     std::thread::sleep(Duration::from_millis(500));
     stop.store(true, Ordering::SeqCst);
-    let _ = h.join();
+    let recorded = match h.join() {
+        Ok(Ok((s, _))) => s.samples,
+        _ => 0,
+    };
+    (base, with, stats.samples_dropped, recorded)
+}
+
+/// The baseline: looks at every sample (so the outputs are computed) and does nothing.
+struct Discard;
+
+impl Observer for Discard {
+    fn on_sample(&mut self, s: &Sample) {
+        std::hint::black_box(s);
+    }
+}
+
+/// The publisher's buffering alone: samples into columns, full batches dropped.
+struct BufferOnly(ipm::telemetry::rows::RowBuffer);
+
+impl Observer for BufferOnly {
+    fn on_sample(&mut self, s: &Sample) {
+        self.0.push_sample(s);
+        if self.0.is_full() {
+            drop(std::hint::black_box(self.0.take()));
+        }
+    }
+}
+
+fn slowdown(steps: u64, paced_steps: u64) {
+    let signals = model_signals(ModelKind::Elippfm)
+        .into_iter()
+        .map(|(s, _)| s)
+        .collect();
+    let base = sim_loop(steps, &mut Discard, false);
+    let mut buffer = BufferOnly(ipm::telemetry::rows::RowBuffer::new(
+        "b", "u", signals, 1000,
+    ));
+    let with = sim_loop(steps, &mut buffer, false);
     println!(
-        "1 kHz simulation (ELIPPFM, {steps} steps): {:.0} ns/step without, {:.0} ns/step with the publisher: +{:.0} ns/step = {:.1} % CPU-bound, {:.4} % of the 1 ms real-time step; dropped {}",
+        "same simulation CPU-bound, samples only buffered into columns (no network): {:.0} ns/step without, {:.0} with: +{:.0} ns/step = {:.1} %",
         base * 1e9,
         with * 1e9,
         (with - base) * 1e9,
         (with / base - 1.0) * 100.0,
+    );
+    let (base, with, dropped, recorded) = with_publisher(paced_steps, true, true);
+    println!(
+        "1 kHz simulation in real time (ELIPPFM, {paced_steps} steps of 1 ms) with the recorder writing MCAP + RRD in this process: busy {:.0} ns/step without, {:.0} ns/step with the publisher: +{:.0} ns = {:.4} % of the 1 ms step; recorded {recorded} of {paced_steps} samples, dropped {dropped}",
+        base * 1e9,
+        with * 1e9,
+        (with - base) * 1e9,
         (with - base) / 1e-3 * 100.0,
-        stats.samples_dropped
+    );
+    let (base, with, dropped, _) = with_publisher(steps, false, false);
+    println!(
+        "same simulation CPU-bound, the subscriber only counting: {:.0} ns/step without, {:.0} ns/step with the publisher: +{:.0} ns/step = {:.1} %; dropped {dropped}",
+        base * 1e9,
+        with * 1e9,
+        (with - base) * 1e9,
+        (with / base - 1.0) * 100.0,
+    );
+    let (base, with, dropped, recorded) = with_publisher(steps, false, true);
+    println!(
+        "same simulation CPU-bound, the recorder writing MCAP + RRD on the same 2 cores: {:.0} ns/step without, {:.0} ns/step with: +{:.1} %; recorded {recorded}, dropped {dropped} (the publisher drops rather than slow the simulation when the recorder falls behind)",
+        base * 1e9,
+        with * 1e9,
+        (with / base - 1.0) * 100.0,
     );
 }
 
@@ -212,9 +353,15 @@ fn main() {
         "raw zenoh pub/sub, 251-byte messages, two sessions over TCP loopback: {:.0} msg/s",
         raw_zenoh(n)
     );
+    for which in ["mcap", "rrd"] {
+        println!(
+            "{which} sink alone, in-process batches of 1000: {:.0} samples/s",
+            sink_only(n, which)
+        );
+    }
     let (rate, dropped) = end_to_end(n, true);
     println!("end to end publisher -> zenoh -> recorder -> MCAP + RRD: {rate:.0} samples/s (16 signals each), dropped {dropped}");
     let (rate, dropped) = end_to_end(n, false);
     println!("end to end publisher -> zenoh -> recorder -> MCAP only: {rate:.0} samples/s, dropped {dropped}");
-    slowdown(n.min(1_000_000));
+    slowdown(n.min(1_000_000), if n >= 1_000_000 { 3000 } else { 300 });
 }

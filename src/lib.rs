@@ -21,6 +21,6 @@ pub mod params;
 pub mod run;
 pub mod strategy;
 pub mod study;
-#[cfg(feature = "telemetry")]
+#[cfg(feature = "telemetry-publish")]
 pub mod telemetry;
 pub mod unit;

@@ -11,11 +11,13 @@
 pub mod codec;
 mod model;
 mod model_wire;
+pub mod telemetry;
 
 pub use model::{
     default_strategy, default_xd0, model_variables, parse_control, Binding, InputField, ModelUnit,
     OutputField, UnitError,
 };
+pub use telemetry::{telemetry_variables, TelemetryField, TelemetrySettings};
 
 use crate::model::ModelKind;
 

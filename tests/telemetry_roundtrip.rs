@@ -13,6 +13,7 @@ use ipm::params::Params;
 use ipm::run::{run_case, Observer, Sample};
 use ipm::strategy::StrategySet;
 use ipm::telemetry::mcap_sink::McapSink;
+use ipm::telemetry::protobuf::decode_flat;
 use ipm::telemetry::recorder::{Ingest, RecorderConfig};
 use ipm::telemetry::recover::recover_mcap;
 use ipm::telemetry::rrd_sink::RrdSink;
@@ -45,19 +46,65 @@ fn reference() -> Vec<Sample> {
     c.0
 }
 
-/// (topic, json) of every message in an MCAP file.
+/// (topic, message, log_time, publish_time) of every message in an MCAP file; protobuf state
+/// messages become `{"time": .., "<signal>": ..}` with the signal names of the channel.
 fn read_mcap(path: &PathBuf) -> Vec<(String, serde_json::Value, u64, u64)> {
     let bytes = std::fs::read(path).expect("read mcap");
     mcap::MessageStream::new(&bytes)
         .expect("an MCAP file")
         .map(|m| {
             let m = m.expect("a message");
-            (
-                m.channel.topic.clone(),
-                serde_json::from_slice(&m.data).expect("json"),
-                m.log_time,
-                m.publish_time,
-            )
+            let value = if m.channel.topic.contains("/state/") {
+                let names: Vec<String> =
+                    serde_json::from_str(&m.channel.metadata["signals"]).expect("signal names");
+                let values = decode_flat(&m.data).expect("a flat protobuf message");
+                assert_eq!(values.len(), names.len() + 1, "time + one field per signal");
+                let mut obj = serde_json::Map::new();
+                obj.insert("time".into(), values[0].into());
+                for (n, v) in names.iter().zip(&values[1..]) {
+                    obj.insert(n.clone(), (*v).into());
+                }
+                serde_json::Value::Object(obj)
+            } else if m.channel.message_encoding == "protobuf" {
+                // The events' foxglove.Log twin (checked by the Python tests).
+                serde_json::Value::Null
+            } else {
+                serde_json::from_slice(&m.data).expect("json")
+            };
+            (m.channel.topic.clone(), value, m.log_time, m.publish_time)
+        })
+        .collect()
+}
+
+/// The samples of one unit: the k-th message of each group channel, merged.
+fn samples_of(
+    msgs: &[(String, serde_json::Value, u64, u64)],
+    prefix: &str,
+) -> Vec<serde_json::Value> {
+    let mut groups: std::collections::BTreeMap<&str, Vec<&serde_json::Value>> = Default::default();
+    for (topic, v, log, publish) in msgs {
+        if topic.starts_with(prefix) {
+            assert_eq!(log, publish, "log_time = publish_time");
+            groups.entry(topic).or_default().push(v);
+        }
+    }
+    let n = groups.values().map(Vec::len).max().unwrap_or(0);
+    assert!(
+        groups.values().all(|g| g.len() == n),
+        "every group has every sample"
+    );
+    (0..n)
+        .map(|k| {
+            let mut obj = serde_json::Map::new();
+            for g in groups.values() {
+                if let serde_json::Value::Object(m) = g[k] {
+                    if let Some(t) = obj.get("time") {
+                        assert_eq!(Some(t), m.get("time"), "one time per sample");
+                    }
+                    obj.extend(m.clone());
+                }
+            }
+            serde_json::Value::Object(obj)
         })
         .collect()
 }
@@ -116,14 +163,28 @@ fn every_published_sample_reaches_mcap_with_the_simulations_values() {
     assert!(std::fs::metadata(&files[1]).expect("rrd").len() > 0);
 
     let msgs = read_mcap(&files[0]);
-    let states: Vec<_> = msgs.iter().filter(|m| m.0 == "ipm/t1/lipm/state").collect();
+    let topics: std::collections::BTreeSet<&str> = msgs
+        .iter()
+        .map(|m| m.0.as_str())
+        .filter(|t| t.starts_with("ipm/t1/lipm/state/"))
+        .collect();
+    assert_eq!(
+        topics.into_iter().collect::<Vec<_>>(),
+        [
+            "ipm/t1/lipm/state/applied",
+            "ipm/t1/lipm/state/com",
+            "ipm/t1/lipm/state/input",
+            "ipm/t1/lipm/state/main"
+        ]
+    );
+    let states = samples_of(&msgs, "ipm/t1/lipm/state/");
     assert_eq!(states.len(), expected.len());
-    for ((_, v, log, publish), s) in states.iter().zip(&expected) {
+    for (v, s) in states.iter().zip(&expected) {
         assert_eq!(v["time"].as_f64(), Some(s.time));
-        assert_eq!(v["com"]["x"].as_f64(), Some(s.outputs.x));
-        assert_eq!(v["com"]["xd"].as_f64(), Some(s.outputs.xd));
-        assert_eq!(v["applied"]["cop"].as_f64(), Some(s.input.cop));
-        assert_eq!(log, publish);
+        assert_eq!(v["com.x"].as_f64(), Some(s.outputs.x));
+        assert_eq!(v["com.xd"].as_f64(), Some(s.outputs.xd));
+        assert_eq!(v["cp"].as_f64(), Some(s.outputs.cp));
+        assert_eq!(v["applied.cop"].as_f64(), Some(s.input.cop));
     }
     let events: Vec<_> = msgs.iter().filter(|m| m.0 == "ipm/t1/lipm/event").collect();
     assert!(
@@ -164,10 +225,11 @@ fn a_killed_recording_keeps_its_checkpointed_chunks_and_recovers() {
 
     let out = dir.path().join("fixed.mcap");
     let r = recover_mcap(&path, &out).expect("recovers");
-    assert_eq!(r.messages, 20_000, "{r:?}");
+    // Two group channels (com, main): two messages per sample.
+    assert_eq!(r.messages, 40_000, "{r:?}");
     assert!(r.metadata >= 1);
     let msgs = read_mcap(&r.path);
-    assert_eq!(msgs.len(), 20_000);
+    assert_eq!(samples_of(&msgs, "ipm/r/u/state/").len(), 20_000);
     // The salvaged file is complete: it has a summary.
     let bytes = std::fs::read(&r.path).expect("read");
     assert!(mcap::Summary::read(&bytes).expect("summary").is_some());
@@ -259,7 +321,9 @@ fn malformed_and_foreign_messages_are_counted_and_skipped() {
     assert_eq!(s.samples, 10);
     assert_eq!(s.missing_messages, 2, "seq 1 and 2 never came");
     let files = ingest.finish().expect("finish");
-    assert_eq!(read_mcap(&files[0]).len(), 10);
+    let msgs = read_mcap(&files[0]);
+    assert_eq!(samples_of(&msgs, "ipm/r/u/state/").len(), 10);
+    assert!(msgs.iter().all(|m| m.0.starts_with("ipm/r/u/")));
 }
 
 #[test]

@@ -6,6 +6,7 @@ use ipm::engine::unit::EngineUnit;
 use ipm::unit::{Causality, ModelUnit, StepReport, Unit, UnitKind, VarType};
 
 use crate::instance::Failure;
+use crate::telemetry::{number, ParamMap};
 
 /// A model unit or the walking-engine unit (boxed: it is much larger).
 #[derive(Debug, Clone, PartialEq)]
@@ -68,6 +69,42 @@ impl AnyUnit {
             .variables()
             .iter()
             .any(|v| v.is(t, vr) && v.causality == Causality::Output))
+    }
+
+    /// The Real outputs in table order: value reference, name and unit (the telemetry columns).
+    pub fn real_outputs(&self) -> Vec<(u32, String, &'static str)> {
+        each!(self, u => u
+            .variables()
+            .iter()
+            .filter(|v| v.causality == Causality::Output && v.var_type() == VarType::Real)
+            .map(|v| (v.vr, v.name.clone(), v.unit))
+            .collect())
+    }
+
+    /// Every parameter the unit holds, by name, with its current value (the `telemetry.*`
+    /// settings are the instance's and are not among them).
+    pub fn parameter_values(&self) -> ParamMap {
+        use serde_json::Value;
+        each!(self, u => {
+            let mut map = ParamMap::new();
+            for v in u.variables().iter().filter(|v| v.causality == Causality::Parameter) {
+                let value = match v.var_type() {
+                    VarType::Real => {
+                        let mut x = [0.0];
+                        Unit::get_reals(u, &[v.vr], &mut x).ok().map(|()| number(x[0]))
+                    }
+                    VarType::Integer => Unit::get_integer(u, v.vr).ok().map(Value::from),
+                    VarType::Boolean => Unit::get_boolean(u, v.vr).ok().map(Value::Bool),
+                    VarType::String => {
+                        Unit::get_string(u, v.vr).ok().map(|s| Value::String(s.into()))
+                    }
+                };
+                if let Some(value) = value {
+                    map.insert(v.name.clone(), value);
+                }
+            }
+            map
+        })
     }
 
     /// See [`Unit::get_reals`].

@@ -113,6 +113,9 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
             if instance.wants(Level::Trace) {
                 instance.log(Level::Trace, "fmi2FreeInstance");
             }
+            // Without fmi2Terminate the stream is still open: close it (bounded) and report
+            // while the logger is still valid.
+            instance.stop_telemetry("fmi2FreeInstance");
             instance.retire();
             drop(instance);
         }

@@ -5,10 +5,19 @@
 //!
 //! Every instance owns all of its data: there is no global or thread-local state, so instances
 //! of one or several models may live and step in parallel on any threads.
+//!
+//! The `telemetry.*` parameters are the instance's, not the unit's: like the logger settings
+//! they are wiring, so FMU states neither capture nor restore them (`fmi2Reset` returns them
+//! to their start values). With `telemetry.enabled` an instance streams its Real outputs (see
+//! [`crate::telemetry`]): one sample when initialisation ends and one after every step that
+//! completes, at the instance's time then. After `fmi2SetFMUstate` the stream simply goes on
+//! with the restored times (a recorder sees time jump back).
 
 use std::ffi::{c_char, CString};
 use std::path::PathBuf;
 
+use ipm::telemetry::{EventKind, PublisherStats};
+use ipm::unit::telemetry::{telemetry_field, telemetry_name, TelemetryField, TelemetrySettings};
 use ipm::unit::{StepEnd, UnitKind, VarType};
 
 use crate::any_unit::AnyUnit;
@@ -16,6 +25,7 @@ use crate::logger::{c_text, Category, Level, Logger};
 use crate::machine::Machine;
 use crate::resource::resource_dir;
 use crate::snapshot::{RunState, Snapshots};
+use crate::telemetry::{OpenError, Stream};
 use crate::types::{
     Fmi2CallbackLogger, Fmi2ComponentEnvironment, Fmi2Type, FMI2_CO_SIMULATION, FMI2_MODEL_EXCHANGE,
 };
@@ -78,6 +88,14 @@ pub struct Instance {
     /// Buffers behind the last `fmi2GetString` results.
     strings: Vec<CString>,
     snapshots: Snapshots,
+    /// `instanceName`.
+    name: String,
+    /// The GUID the importer passed.
+    guid: String,
+    /// The `telemetry.*` parameters (not part of FMU states).
+    telemetry: TelemetrySettings,
+    /// The open stream, from the end of initialisation to terminate, reset or free.
+    stream: Option<Stream>,
 }
 
 /// Whether `h` is a communication step: positive and finite.
@@ -127,6 +145,10 @@ impl Instance {
             run,
             strings: Vec::new(),
             snapshots: Snapshots::default(),
+            name: args.name.to_string(),
+            guid: args.guid.to_string(),
+            telemetry: TelemetrySettings::default(),
+            stream: None,
         });
         if instance.logger.wants(Level::Trace) {
             instance.logger.log(
@@ -283,18 +305,94 @@ impl Instance {
                 self.kind, self.run.time
             )
         });
+        self.start_telemetry()?;
         Ok(Status::Ok)
+    }
+
+    /// Opens the stream if `telemetry.enabled` (closing one left from an earlier
+    /// initialisation) and sends the first sample. A setting Zenoh refuses fails the call; a
+    /// Zenoh that cannot start is a warning and the run goes on without telemetry.
+    fn start_telemetry(&mut self) -> Result<(), Failure> {
+        self.stop_telemetry("fmi2ExitInitializationMode");
+        if !self.telemetry.enabled {
+            return Ok(());
+        }
+        match Stream::open(&self.telemetry, &self.name, &self.guid, &self.run.unit) {
+            Ok(stream) => {
+                if self.logger.wants(Level::Info) {
+                    self.logger.log(
+                        Level::Info,
+                        &format!(
+                            "telemetry: streaming {} outputs on {}/state to {}",
+                            stream.width(),
+                            stream.prefix(),
+                            self.telemetry.endpoint
+                        ),
+                    );
+                }
+                if !stream.matched() {
+                    self.logger.log(
+                        Level::Warning,
+                        &format!(
+                            "telemetry: no recorder subscribed to {}/state at {} within telemetry.wait = {} s; streaming anyway (samples put before one subscribes are lost)",
+                            stream.prefix(),
+                            self.telemetry.endpoint,
+                            self.telemetry.wait
+                        ),
+                    );
+                }
+                self.stream = Some(stream);
+                self.publish_sample();
+                Ok(())
+            }
+            Err(OpenError::Setting(message)) => Err(Failure(format!("telemetry: {message}"))),
+            Err(OpenError::Unavailable(message)) => {
+                self.logger.log(
+                    Level::Warning,
+                    &format!(
+                        "telemetry: cannot start ({message}); the simulation goes on without it"
+                    ),
+                );
+                Ok(())
+            }
+        }
+    }
+
+    /// Reads every Real output as `fmi2GetReal` would and pushes them at the current time.
+    /// Allocation-free except once per batch; a failed read (none is expected) skips the sample.
+    fn publish_sample(&mut self) {
+        let Some(mut stream) = self.stream.take() else {
+            return;
+        };
+        let (vrs, values) = stream.buffers();
+        if self.get_real(vrs, values).is_ok() {
+            stream.push(self.run.time);
+        }
+        self.stream = Some(stream);
+    }
+
+    /// Closes the stream, if one is open, logs what it sent and dropped (bounded by
+    /// [`crate::telemetry::CLOSE_TIMEOUT`]) and returns the counts. `call` names the FMI
+    /// function for the message.
+    pub fn stop_telemetry(&mut self, call: &str) -> Option<PublisherStats> {
+        let stream = self.stream.take()?;
+        let (stats, level, text) = stream.close();
+        self.logger.log(level, &format!("{call}: {text}"));
+        Some(stats)
     }
 
     /// `fmi2Terminate`.
     pub fn terminate(&mut self) -> Outcome {
         self.run.machine = Machine::Terminated;
         self.trace(|| format!("fmi2Terminate at t = {} s", self.run.time));
+        self.stop_telemetry("fmi2Terminate");
         Ok(Status::Ok)
     }
 
-    /// `fmi2Reset`: back to the state right after instantiation.
+    /// `fmi2Reset`: back to the state right after instantiation (telemetry closed and off).
     pub fn reset(&mut self) -> Outcome {
+        self.stop_telemetry("fmi2Reset");
+        self.telemetry = TelemetrySettings::default();
         self.run.clone_from(&self.pristine);
         self.trace(|| "fmi2Reset: start values restored".into());
         Ok(Status::Ok)
@@ -303,8 +401,34 @@ impl Instance {
     /// `fmi2GetReal`.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Outcome {
         self.prepare_outputs(VarType::Real, vrs)?;
-        self.run.unit.get_reals(vrs, out)?;
+        if !vrs
+            .iter()
+            .any(|vr| telemetry_field(VarType::Real, *vr).is_some())
+        {
+            self.run.unit.get_reals(vrs, out)?;
+            return Ok(Status::Ok);
+        }
+        for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            match telemetry_field(VarType::Real, *vr) {
+                Some(f) => *slot = self.telemetry.get_real(f),
+                None => self
+                    .run
+                    .unit
+                    .get_reals(std::slice::from_ref(vr), std::slice::from_mut(slot))?,
+            }
+        }
         Ok(Status::Ok)
+    }
+
+    /// Refuses a `telemetry.*` write after initialisation (they are fixed parameters).
+    fn telemetry_settable(&self, field: TelemetryField) -> Result<(), Failure> {
+        if self.run.machine.initialized() {
+            return Err(fail!(
+                "variable `{}` cannot be set after initialisation (it is fixed)",
+                telemetry_name(field)
+            ));
+        }
+        Ok(())
     }
 
     /// `fmi2GetInteger`.
@@ -320,7 +444,10 @@ impl Instance {
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Outcome {
         self.prepare_outputs(VarType::Boolean, vrs)?;
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            *slot = i32::from(self.run.unit.get_boolean(*vr)?);
+            *slot = i32::from(match telemetry_field(VarType::Boolean, *vr) {
+                Some(f) => self.telemetry.get_boolean(f),
+                None => self.run.unit.get_boolean(*vr)?,
+            });
         }
         Ok(Status::Ok)
     }
@@ -330,7 +457,10 @@ impl Instance {
         self.prepare_outputs(VarType::String, vrs)?;
         self.strings.clear();
         for vr in vrs {
-            let text = c_text(self.run.unit.get_string(*vr)?);
+            let text = match telemetry_field(VarType::String, *vr) {
+                Some(f) => c_text(self.telemetry.get_string(f)),
+                None => c_text(self.run.unit.get_string(*vr)?),
+            };
             self.strings.push(text);
         }
         for (slot, text) in out.iter_mut().zip(&self.strings) {
@@ -350,9 +480,19 @@ impl Instance {
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Outcome {
         let initialized = self.run.machine.initialized();
         for (vr, v) in vrs.iter().zip(values) {
-            self.run.unit.set_real(*vr, *v, initialized)?;
+            match telemetry_field(VarType::Real, *vr) {
+                Some(f) => {
+                    self.telemetry_settable(f)?;
+                    self.telemetry
+                        .set_real(f, *v)
+                        .map_err(|e| Failure(e.to_string()))?;
+                }
+                None => {
+                    self.run.unit.set_real(*vr, *v, initialized)?;
+                    self.after_set();
+                }
+            }
         }
-        self.after_set();
         Ok(Status::Ok)
     }
 
@@ -370,9 +510,17 @@ impl Instance {
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
         let initialized = self.run.machine.initialized();
         for (vr, v) in vrs.iter().zip(values) {
-            self.run.unit.set_boolean(*vr, *v != 0, initialized)?;
+            match telemetry_field(VarType::Boolean, *vr) {
+                Some(f) => {
+                    self.telemetry_settable(f)?;
+                    self.telemetry.set_boolean(f, *v != 0);
+                }
+                None => {
+                    self.run.unit.set_boolean(*vr, *v != 0, initialized)?;
+                    self.after_set();
+                }
+            }
         }
-        self.after_set();
         Ok(Status::Ok)
     }
 
@@ -380,9 +528,19 @@ impl Instance {
     pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Outcome {
         let initialized = self.run.machine.initialized();
         for (vr, v) in vrs.iter().zip(values) {
-            self.run.unit.set_string(*vr, v, initialized)?;
+            match telemetry_field(VarType::String, *vr) {
+                Some(f) => {
+                    self.telemetry_settable(f)?;
+                    self.telemetry
+                        .set_string(f, v)
+                        .map_err(|e| Failure(e.to_string()))?;
+                }
+                None => {
+                    self.run.unit.set_string(*vr, v, initialized)?;
+                    self.after_set();
+                }
+            }
         }
-        self.after_set();
         Ok(Status::Ok)
     }
 
@@ -431,7 +589,18 @@ impl Instance {
                 )
             };
             self.logger.log(Level::Discard, &message);
+            if let Some(stream) = self.stream.as_mut() {
+                stream.event(fall_time, EventKind::Fallen, reason);
+            }
             return Ok(Status::Discard);
+        }
+        if let Some(stream) = self.stream.as_mut() {
+            if let Some((time, reason)) = report.fell {
+                stream.event(time, EventKind::Fallen, reason);
+            }
+            if let Some(time) = report.recovered {
+                stream.event(time, EventKind::Recovered, "");
+            }
         }
         if self.logger.wants(Level::Event) {
             if let Some((time, reason)) = report.fell {
@@ -448,6 +617,7 @@ impl Instance {
             }
         }
         self.run.time = end;
+        self.publish_sample();
         Ok(Status::Ok)
     }
 
@@ -518,6 +688,17 @@ impl Instance {
         Ok(handle)
     }
 
+    /// The value references of the unit's Real outputs (the telemetry columns).
+    #[cfg(test)]
+    pub fn real_output_vrs(&self) -> Vec<u32> {
+        self.run
+            .unit
+            .real_outputs()
+            .into_iter()
+            .map(|(vr, ..)| vr)
+            .collect()
+    }
+
     /// How many FMU states this instance holds.
     #[cfg(test)]
     pub fn live_states(&self) -> usize {
@@ -549,15 +730,16 @@ fn unknown_state(handle: usize) -> Failure {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use ipm::model::ModelKind;
     use ipm::unit::{Binding, OutputField};
 
-    fn lipm() -> Box<Instance> {
-        let guid = ipm::fmu_package::guid(ModelKind::Lipm);
+    /// A co-simulation instance of `kind` named `name`, without logger (tests only).
+    pub(crate) fn instance(kind: UnitKind, name: &str) -> Box<Instance> {
+        let guid = ipm::fmu_package::guid(kind);
         let args = InstantiateArgs {
-            name: "t",
+            name,
             fmu_type: FMI2_CO_SIMULATION,
             guid: &guid,
             resources: None,
@@ -566,6 +748,10 @@ mod tests {
             logging_on: false,
         };
         Instance::new(&args).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn lipm() -> Box<Instance> {
+        instance(ModelKind::Lipm.into(), "t")
     }
 
     fn started() -> Box<Instance> {

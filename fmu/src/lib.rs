@@ -11,11 +11,12 @@
 //! - `instance`: one FMU instance in safe Rust (time, stepping, values, FMU states);
 //! - `any_unit`: the unit an instance runs (a model or the walking engine);
 //! - `machine`, `logger`, `snapshot`, `wire`, `resource`: the state chart, the importer's
-//!   logger, FMU states and their byte format, the resource URI.
+//!   logger, FMU states and their byte format, the resource URI;
+//! - `telemetry`: the Zenoh stream of an instance's outputs (`telemetry.*` parameters).
 //!
 //! The models, controllers, engine and integrator are the `ipm` crate's, stepped exactly as the
 //! library steps them, so an FMU run and a direct `ipm` run agree bit for bit. There is no
-//! global mutable state.
+//! global mutable state of ours (Zenoh keeps its runtime threads once an instance streams).
 
 #![warn(unsafe_op_in_unsafe_fn)]
 
@@ -27,5 +28,6 @@ mod logger;
 mod machine;
 mod resource;
 mod snapshot;
+mod telemetry;
 pub mod types;
 mod wire;

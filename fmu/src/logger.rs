@@ -6,7 +6,7 @@ use std::ffi::{CStr, CString};
 
 use crate::types::{
     Fmi2CallbackLogger, Fmi2ComponentEnvironment, Fmi2Status, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL,
-    FMI2_OK,
+    FMI2_OK, FMI2_WARNING,
 };
 
 /// The declared log categories, in the order of `ipm::fmu_package::LOG_CATEGORIES`.
@@ -58,6 +58,12 @@ pub enum Level {
     Event,
     /// A trace line (gated by `logAll`).
     Trace,
+    /// A report sent with `fmi2OK` (gated by `logEvents`, like events): telemetry start and
+    /// end.
+    Info,
+    /// Sent with `fmi2Warning` while the call itself succeeds (`logStatusWarning`, on by
+    /// default): samples that telemetry could not send.
+    Warning,
     /// Sent with `fmi2Discard` before a call returns it (always delivered).
     Discard,
     /// Sent with `fmi2Error` (always delivered).
@@ -119,7 +125,8 @@ impl Logger {
     fn enabled(&self, level: Level) -> bool {
         let all = self.on[Category::All as usize];
         match level {
-            Level::Event => all || self.on[Category::Events as usize],
+            Level::Event | Level::Info => all || self.on[Category::Events as usize],
+            Level::Warning => all || self.on[Category::Warning as usize],
             Level::Trace => all,
             Level::Discard | Level::Error | Level::Fatal => true,
         }
@@ -131,7 +138,8 @@ impl Logger {
             return;
         }
         let (status, category): (Fmi2Status, Category) = match level {
-            Level::Event => (FMI2_OK, Category::Events),
+            Level::Event | Level::Info => (FMI2_OK, Category::Events),
+            Level::Warning => (FMI2_WARNING, Category::Warning),
             Level::Trace => (FMI2_OK, Category::All),
             Level::Discard => (FMI2_DISCARD, Category::Events),
             Level::Error => (FMI2_ERROR, Category::Error),

@@ -219,8 +219,9 @@ fn run_fmu(out: &Path) -> CliResult {
     Ok(())
 }
 
-fn run_cosim(system: &Path, out: &Path) -> CliResult {
-    let spec = ipm::cosim::SystemSpec::read(system)?;
+fn run_cosim(system: &Path, out: &Path, stream: Option<ipm::cosim::StreamWiring>) -> CliResult {
+    let mut spec = ipm::cosim::SystemSpec::read(system)?;
+    spec.stream = stream;
     let work = out.with_extension("fmus");
     let res = ipm::cosim::run_system(&spec, out, &work)?;
     println!(
@@ -290,6 +291,8 @@ fn run_walking_example(out: &Path) -> CliResult {
             record_mcap: fresh(dir.join("walking_lippfm.mcap"))?,
             record_rrd: fresh(dir.join("walking_lippfm.rrd"))?,
             run: Some("walking".into()),
+            publish: false,
+            publish_to: String::new(),
         };
         ipm::telemetry::cli::after_cosim(&args, &csv)?;
     }
@@ -357,9 +360,15 @@ fn main() -> ExitCode {
         } => {
             #[cfg(feature = "telemetry")]
             let after = |()| ipm::telemetry::cli::after_cosim(telemetry, out);
+            #[cfg(feature = "telemetry")]
+            let stream = telemetry.stream();
             #[cfg(not(feature = "telemetry"))]
             let after = Ok;
-            run_cosim(system, out).and_then(after)
+            #[cfg(not(feature = "telemetry"))]
+            let stream: Result<_, Box<dyn std::error::Error>> = Ok(None);
+            stream
+                .and_then(|s| run_cosim(system, out, s))
+                .and_then(after)
         }
         #[cfg(feature = "telemetry")]
         Command::Record(args) => ipm::telemetry::cli::record(args),

@@ -50,6 +50,19 @@ pub struct SystemSpec {
     pub stop: f64,
     /// `(instance, variable)` to record; empty means every output.
     pub record: Vec<(String, String)>,
+    /// Stream every instance that has ipm's `telemetry.*` parameters (not from the file: set
+    /// by `ipm cosim --publish`).
+    pub stream: Option<StreamWiring>,
+}
+
+/// Where the instances of a co-simulation stream their outputs: the values given to each
+/// instance's `telemetry.enabled`, `.endpoint`, `.run` and `.unit` (the instance name).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StreamWiring {
+    /// Zenoh endpoint the FMUs connect to (where `ipm record` listens).
+    pub endpoint: String,
+    /// Run id.
+    pub run: String,
 }
 
 /// A problem in the connection file, with its line.
@@ -97,6 +110,7 @@ impl SystemSpec {
             start: 0.0,
             stop: f64::NAN,
             record: Vec::new(),
+            stream: None,
         };
         let number = |line: usize, what: &str, v: &str| -> Result<f64, ConnectionError> {
             v.parse::<f64>()

@@ -195,6 +195,27 @@ pub fn run_system(
     }
     // Instances are in file order, so an instance's index is its position in `spec.fmus`.
     let index = |name: &str| spec.fmus.iter().position(|(n, _)| n == name);
+    if let Some(w) = &spec.stream {
+        // Before the file's own `set` lines, so those still win.
+        for (name, inst) in &mut instances {
+            let vars = &fmus[name.as_str()].description.variables;
+            let wiring = [
+                ("telemetry.enabled", "true"),
+                ("telemetry.endpoint", w.endpoint.as_str()),
+                ("telemetry.run", w.run.as_str()),
+                ("telemetry.unit", name.as_str()),
+            ];
+            if !vars.contains_key("telemetry.enabled") {
+                tracing::warn!("{name}: the FMU has no telemetry.* parameters; it is not streamed");
+                continue;
+            }
+            for (var, text) in wiring {
+                if let Some(v) = vars.get(var) {
+                    set_text(inst, v, text, 0)?;
+                }
+            }
+        }
+    }
     for (inst, var, text, line) in &spec.sets {
         let v = &fmus[inst].description.variables[var];
         if let Some(i) = index(inst) {

@@ -10,5 +10,5 @@ pub mod description;
 pub mod importer;
 pub mod master;
 
-pub use connections::{Connection, ConnectionError, SystemSpec};
+pub use connections::{Connection, ConnectionError, StreamWiring, SystemSpec};
 pub use master::{run_system, CosimError, CosimResult};

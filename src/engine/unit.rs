@@ -29,6 +29,7 @@ use super::plant::PlantState;
 use super::recovery::RecoverySet;
 use crate::model::ModelKind;
 use crate::params::{ParamError, Params, PARAMS};
+use crate::unit::telemetry::{telemetry_variables, TelemetryField};
 use crate::unit::{
     find_variable, settable, Causality, Initial, Start, StepEnd, StepReport, Unit, UnitKind,
     VarType, Variability, Variable,
@@ -223,6 +224,8 @@ pub enum EngineBinding {
     Swinging,
     /// IK reachability of a leg (Boolean output).
     Reachable(usize),
+    /// A `telemetry.*` parameter: its value is held by the FMU instance, not by the unit.
+    Telemetry(TelemetryField),
 }
 
 /// One row of the engine's variable table.
@@ -761,6 +764,7 @@ pub fn engine_variables() -> Vec<EngineVariable> {
         "the right foot target was reachable".into(),
         EngineBinding::Reachable(1),
     ));
+    v.extend(telemetry_variables(EngineBinding::Telemetry));
     v
 }
 
@@ -805,6 +809,9 @@ pub enum EngineUnitError {
     /// A step before initialisation.
     #[error("the engine unit has not been initialised")]
     NotInitialized,
+    /// A `telemetry.*` parameter read or written on the unit itself.
+    #[error("`{0}` is a setting of the FMU instance, not of the simulation unit")]
+    InstanceSetting(&'static str),
 }
 
 /// Inputs as set.
@@ -932,8 +939,14 @@ impl EngineUnit {
     }
 
     fn find(&self, t: VarType, vr: u32) -> Result<&EngineVariable, EngineUnitError> {
-        find_variable(&self.variables, t, vr)
-            .ok_or(EngineUnitError::UnknownVr { kind: t.name(), vr })
+        let var = find_variable(&self.variables, t, vr)
+            .ok_or(EngineUnitError::UnknownVr { kind: t.name(), vr })?;
+        match var.binding {
+            EngineBinding::Telemetry(f) => Err(EngineUnitError::InstanceSetting(
+                crate::unit::telemetry::telemetry_name(f),
+            )),
+            _ => Ok(var),
+        }
     }
 
     fn check_settable(var: &EngineVariable, initialized: bool) -> Result<(), EngineUnitError> {

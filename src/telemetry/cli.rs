@@ -59,8 +59,12 @@ pub struct RecordArgs {
     /// Rerun .rrd file to write (a numbered name if it exists).
     #[arg(long, value_name = "FILE")]
     pub rrd: Option<PathBuf>,
+    /// Also stream to a running Rerun viewer (default URL: the viewer on this machine,
+    /// rerun+http://127.0.0.1:9876/proxy; start it with `rerun`).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = super::rrd_sink::DEFAULT_VIEWER_URL)]
+    pub rerun_connect: Option<String>,
     /// Instead of recording: salvage this MCAP file (cut short by a crash) into --output.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["mcap", "rrd"])]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["mcap", "rrd", "rerun_connect"])]
     pub recover: Option<PathBuf>,
     /// Output of --recover (default: NAME.recovered.mcap beside the input).
     #[arg(long, short = 'o', value_name = "FILE", requires = "recover")]
@@ -104,8 +108,13 @@ pub fn record(args: &RecordArgs) -> CliResult {
     if let Some(p) = &args.rrd {
         sinks.push(Box::new(RrdSink::create(p, &args.key_expr)?));
     }
+    if let Some(url) = &args.rerun_connect {
+        sinks.push(Box::new(RrdSink::connect(url, &args.key_expr)?));
+    }
     if sinks.is_empty() {
-        return Err("nothing to record: give --mcap FILE and/or --rrd FILE".into());
+        return Err(
+            "nothing to record: give --mcap FILE, --rrd FILE and/or --rerun-connect [URL]".into(),
+        );
     }
     let stop = stop_flag()?;
     let mut cfg = RecorderConfig::new(&args.key_expr);
@@ -234,6 +243,33 @@ pub struct CosimTelemetryArgs {
     /// Run id in keys and files (default: cosim-<unix time>).
     #[arg(long = "run", value_name = "ID")]
     pub run: Option<String>,
+    /// Stream live while running: every FMU with ipm's telemetry parameters publishes each
+    /// step (`telemetry.enabled`, its instance name as unit) to --publish-to.
+    #[arg(long)]
+    pub publish: bool,
+    /// Where the FMUs publish (an `ipm record` listening there).
+    #[arg(
+        long,
+        value_name = "ENDPOINT",
+        default_value = "tcp/127.0.0.1:7447",
+        requires = "publish"
+    )]
+    pub publish_to: String,
+}
+
+impl CosimTelemetryArgs {
+    /// The wiring `--publish` asks for (`None` without it); checks the run id.
+    pub fn stream(&self) -> Result<Option<crate::cosim::StreamWiring>, Box<dyn Error>> {
+        if !self.publish {
+            return Ok(None);
+        }
+        let run = self.run.clone().unwrap_or_else(|| default_run("cosim"));
+        super::keys::check_chunk("run id", &run)?;
+        Ok(Some(crate::cosim::StreamWiring {
+            endpoint: self.publish_to.clone(),
+            run,
+        }))
+    }
 }
 
 /// Records a finished co-simulation's result CSV.

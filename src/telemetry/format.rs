@@ -1,21 +1,31 @@
-//! The wire format: versioned JSON messages for state batches, events and run parameters.
+//! The wire format, version 2: binary state batches, JSON events and run parameters.
 //!
-//! Every message is one JSON object with `"format": "ipm-telemetry"`, `"version": 1` and a
-//! `"type"` of `state`, `event` or `params`, so Python (or `jq`) decodes it with the standard
-//! library alone. A state message is a *batch* of samples of one unit in columns: `time` holds
-//! N simulation times in s and `values[i]` the N values of `signals[i]`, whose name and unit
-//! come from the unit's variable table. A value that is not a finite number travels as `null`.
+//! A state message is a *batch* of samples of one unit in columns, binary so that a million
+//! samples a second cost memory copies, not number formatting and parsing: the 4 bytes
+//! `IPMS`, a little-endian `u16` version and a `u16` 0, a `u32` header length H, H bytes of
+//! a UTF-8 JSON header (`format`, `version`, `type: "state"`, `run`, `unit`, `seq`,
+//! `signals` with names and units, `samples` N), zero padding to a multiple of 8 bytes, and
+//! then `(1 + signals) * N` little-endian IEEE-754 doubles: the N simulation times in s,
+//! then the N values of each signal in order. NaN and infinities travel as they are, and
+//! every value arrives bit for bit. Python decodes it with `struct`, `json` and `array`.
+//! Events and parameters are rare and stay UTF-8 JSON objects with `"format":
+//! "ipm-telemetry"`, `"version": 2` and a `"type"` of `event` or `params`.
 //! `seq` counts messages of one type per unit from 0, so a receiver sees what it missed.
 //! This module knows the format only: no network, no files. Full description: docs/telemetry.md.
 
-use serde::de::Error as _;
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 /// Value of every message's `format` field.
 pub const FORMAT: &str = "ipm-telemetry";
 /// Version of the format described here; receivers reject other versions.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
+/// First bytes of a binary state batch.
+pub const STATE_MAGIC: [u8; 4] = *b"IPMS";
+/// Bytes before a state batch's JSON header: magic, version, reserved, header length.
+const STATE_PREFIX: usize = 12;
+/// Largest JSON header of a state batch a receiver accepts.
+const MAX_STATE_HEADER: usize = 1 << 20;
 
 /// A signal's name and unit, as in the unit's variable table (`com.x`, `m`).
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -45,7 +55,7 @@ impl Signal {
 }
 
 /// N samples of one unit, in columns.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct StateBatch {
     /// Run id.
     pub run: String,
@@ -56,10 +66,8 @@ pub struct StateBatch {
     /// The signals, in column order.
     pub signals: Vec<Signal>,
     /// Simulation time of each sample, s.
-    #[serde(serialize_with = "ser_column", deserialize_with = "de_column")]
     pub time: Vec<f64>,
     /// One column per signal, each as long as `time`.
-    #[serde(serialize_with = "ser_columns", deserialize_with = "de_columns")]
     pub values: Vec<Vec<f64>>,
 }
 
@@ -191,11 +199,14 @@ pub enum FormatError {
     /// Not JSON, or JSON of the wrong shape.
     #[error("not an ipm-telemetry message: {0}")]
     Json(#[from] serde_json::Error),
+    /// A binary state batch cut short or padded wrongly.
+    #[error("malformed binary state batch: {0}")]
+    Binary(String),
     /// JSON, but not of this format.
     #[error("`format` is {0:?}, expected \"ipm-telemetry\"")]
     Foreign(String),
     /// This format, another version.
-    #[error("format version {0} is not supported (this build reads version 1)")]
+    #[error("format version {0} is not supported (this build reads version 2)")]
     Version(u64),
     /// An unknown `type`.
     #[error("unknown message type {0:?}")]
@@ -226,9 +237,124 @@ fn encode<T: Serialize>(kind: &'static str, body: &T) -> Vec<u8> {
     serde_json::to_vec(&env).unwrap_or_default()
 }
 
-/// Encodes a state batch.
+#[derive(Serialize, Deserialize)]
+struct StateHeader<'a> {
+    format: std::borrow::Cow<'a, str>,
+    version: u32,
+    #[serde(rename = "type")]
+    kind: std::borrow::Cow<'a, str>,
+    run: std::borrow::Cow<'a, str>,
+    unit: std::borrow::Cow<'a, str>,
+    seq: u64,
+    signals: std::borrow::Cow<'a, [Signal]>,
+    samples: u64,
+}
+
+/// Encodes a state batch (binary, see the module documentation).
 pub fn encode_state(b: &StateBatch) -> Vec<u8> {
-    encode("state", b)
+    use std::borrow::Cow;
+    let header = StateHeader {
+        format: Cow::Borrowed(FORMAT),
+        version: VERSION,
+        kind: Cow::Borrowed("state"),
+        run: Cow::Borrowed(&b.run),
+        unit: Cow::Borrowed(&b.unit),
+        seq: b.seq,
+        signals: Cow::Borrowed(&b.signals),
+        samples: b.len() as u64,
+    };
+    // Serialising strings and numbers cannot fail.
+    let json = serde_json::to_vec(&header).unwrap_or_default();
+    let start = (STATE_PREFIX + json.len()).div_ceil(8) * 8;
+    let mut out = Vec::with_capacity(start + 8 * b.len() * (1 + b.values.len()));
+    out.extend_from_slice(&STATE_MAGIC);
+    out.extend_from_slice(&(VERSION as u16).to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(&json);
+    out.resize(start, 0);
+    for col in std::iter::once(&b.time).chain(&b.values) {
+        for v in col {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    out
+}
+
+fn binary(why: impl Into<String>) -> FormatError {
+    FormatError::Binary(why.into())
+}
+
+/// Decodes a binary state batch (the bytes start with [`STATE_MAGIC`]).
+fn decode_state(bytes: &[u8]) -> Result<StateBatch, FormatError> {
+    let word = |at: usize, n: usize| {
+        bytes
+            .get(at..at + n)
+            .ok_or_else(|| binary(format!("{} bytes, shorter than its prefix", bytes.len())))
+    };
+    let version = u16::from_le_bytes([word(4, 2)?[0], word(4, 2)?[1]]);
+    if u32::from(version) != VERSION {
+        return Err(FormatError::Version(u64::from(version)));
+    }
+    let h = word(8, 4)?;
+    let hlen = u32::from_le_bytes([h[0], h[1], h[2], h[3]]) as usize;
+    if hlen > MAX_STATE_HEADER {
+        return Err(binary(format!(
+            "header length {hlen} exceeds {MAX_STATE_HEADER}"
+        )));
+    }
+    let json = bytes
+        .get(STATE_PREFIX..STATE_PREFIX + hlen)
+        .ok_or_else(|| binary(format!("header of {hlen} bytes cut short")))?;
+    let head: StateHeader<'_> = serde_json::from_slice(json)?;
+    if head.format != FORMAT {
+        return Err(FormatError::Foreign(head.format.into_owned()));
+    }
+    if head.version != VERSION {
+        return Err(FormatError::Version(u64::from(head.version)));
+    }
+    if head.kind != "state" {
+        return Err(FormatError::Type(head.kind.into_owned()));
+    }
+    let start = (STATE_PREFIX + hlen).div_ceil(8) * 8;
+    let n = usize::try_from(head.samples).map_err(|_| binary("sample count too large"))?;
+    let columns = head.signals.len() + 1;
+    let body = bytes.get(start..).unwrap_or_default();
+    let expected = n
+        .checked_mul(columns)
+        .and_then(|c| c.checked_mul(8))
+        .ok_or_else(|| binary("sample count too large"))?;
+    if body.len() != expected {
+        return Err(binary(format!(
+            "{} samples of {} signals need {expected} bytes of values, the message has {}",
+            n,
+            columns - 1,
+            body.len()
+        )));
+    }
+    let mut cols = body.chunks_exact(8 * n.max(1)).map(|c| {
+        c.chunks_exact(8)
+            .map(|w| f64::from_le_bytes([w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]]))
+            .collect::<Vec<f64>>()
+    });
+    let time = if n == 0 {
+        Vec::new()
+    } else {
+        cols.next().unwrap_or_default()
+    };
+    let values = if n == 0 {
+        vec![Vec::new(); columns - 1]
+    } else {
+        cols.collect()
+    };
+    Ok(StateBatch {
+        run: head.run.into_owned(),
+        unit: head.unit.into_owned(),
+        seq: head.seq,
+        signals: head.signals.into_owned(),
+        time,
+        values,
+    })
 }
 
 /// Encodes an event.
@@ -251,6 +377,11 @@ struct Header {
 
 /// Decodes any message, checking format, version and (for batches) shape.
 pub fn decode(bytes: &[u8]) -> Result<Message, FormatError> {
+    if bytes.starts_with(&STATE_MAGIC) {
+        let b = decode_state(bytes)?;
+        b.check()?;
+        return Ok(Message::State(b));
+    }
     // Two passes over the bytes (header, then the typed body) are cheaper than one parse into
     // a JSON tree: a batch holds thousands of numbers.
     let header: Header = serde_json::from_slice(bytes)?;
@@ -263,62 +394,13 @@ pub fn decode(bytes: &[u8]) -> Result<Message, FormatError> {
         other => return Err(FormatError::Version(other.unwrap_or(0))),
     }
     match header.kind.as_deref() {
-        Some("state") => {
-            let b: StateBatch = serde_json::from_slice(bytes)?;
-            b.check()?;
-            Ok(Message::State(b))
-        }
+        Some("state") => Err(FormatError::Binary(
+            "a state batch in JSON: version 2 sends state batches in binary".into(),
+        )),
         Some("event") => Ok(Message::Event(serde_json::from_slice(bytes)?)),
         Some("params") => Ok(Message::Params(serde_json::from_slice(bytes)?)),
         other => Err(FormatError::Type(other.unwrap_or("").to_string())),
     }
-}
-
-fn ser_column<S: Serializer>(col: &[f64], s: S) -> Result<S::Ok, S::Error> {
-    use serde::ser::SerializeSeq;
-    let mut seq = s.serialize_seq(Some(col.len()))?;
-    for v in col {
-        // JSON has no NaN or infinity: they travel as null.
-        if v.is_finite() {
-            seq.serialize_element(v)?;
-        } else {
-            seq.serialize_element(&Option::<f64>::None)?;
-        }
-    }
-    seq.end()
-}
-
-struct Col<'a>(&'a [f64]);
-
-impl Serialize for Col<'_> {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        ser_column(self.0, s)
-    }
-}
-
-fn ser_columns<S: Serializer>(cols: &[Vec<f64>], s: S) -> Result<S::Ok, S::Error> {
-    use serde::ser::SerializeSeq;
-    let mut seq = s.serialize_seq(Some(cols.len()))?;
-    for c in cols {
-        seq.serialize_element(&Col(c))?;
-    }
-    seq.end()
-}
-
-fn de_column<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
-    let raw: Vec<Option<f64>> = Vec::deserialize(d)?;
-    Ok(raw.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
-}
-
-fn de_columns<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Vec<f64>>, D::Error> {
-    let raw: Vec<Vec<Option<f64>>> = Vec::deserialize(d)?;
-    if raw.len() > 100_000 {
-        return Err(D::Error::custom("more than 100000 value columns"));
-    }
-    Ok(raw
-        .into_iter()
-        .map(|c| c.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
-        .collect())
 }
 
 #[cfg(test)]
@@ -337,17 +419,42 @@ mod tests {
     }
 
     #[test]
-    fn state_batch_round_trips_with_nan_as_null() {
-        let bytes = encode_state(&batch());
-        let text = std::str::from_utf8(&bytes).unwrap();
-        assert!(text.contains("\"format\":\"ipm-telemetry\""), "{text}");
-        assert!(text.contains("null"), "{text}");
+    fn state_batch_round_trips_bit_for_bit() {
+        let mut b0 = batch();
+        b0.values[0][0] = f64::from_bits(0x7ff8_0000_dead_beef);
+        let bytes = encode_state(&b0);
+        assert_eq!(&bytes[..4], b"IPMS");
+        assert_eq!(bytes.len() % 8, 0);
         let Message::State(b) = decode(&bytes).unwrap() else {
             panic!("not a state")
         };
         assert_eq!(b.time, vec![0.0, 0.001]);
+        assert_eq!(b.values[0][0].to_bits(), 0x7ff8_0000_dead_beef);
         assert!(b.values[0][1].is_nan());
         assert_eq!(b.values[1], vec![0.0, 1.0]);
+        assert_eq!((b.run.as_str(), b.unit.as_str(), b.seq), ("r1", "lipm", 3));
+        let mut empty = batch();
+        empty.time.clear();
+        empty.values.iter_mut().for_each(Vec::clear);
+        let Message::State(e) = decode(&encode_state(&empty)).unwrap() else {
+            panic!("not a state")
+        };
+        assert!(e.is_empty() && e.values.len() == 2);
+    }
+
+    #[test]
+    fn truncated_or_padded_batches_are_named() {
+        let bytes = encode_state(&batch());
+        for cut in [5, 11, 20, bytes.len() - 1] {
+            let err = decode(&bytes[..cut]).unwrap_err();
+            assert!(matches!(err, FormatError::Binary(_)), "{cut}: {err}");
+        }
+        let mut long = bytes.clone();
+        long.extend_from_slice(&[0; 8]);
+        assert!(matches!(decode(&long), Err(FormatError::Binary(_))));
+        let mut v9 = bytes;
+        v9[4] = 9;
+        assert!(matches!(decode(&v9), Err(FormatError::Version(9))));
     }
 
     #[test]
@@ -358,14 +465,12 @@ mod tests {
             Err(FormatError::Foreign(_))
         ));
         assert!(matches!(
-            decode(br#"{"format":"ipm-telemetry","version":9,"type":"state"}"#),
+            decode(br#"{"format":"ipm-telemetry","version":9,"type":"event"}"#),
             Err(FormatError::Version(9))
         ));
-        let mut b = batch();
-        b.values[1].pop();
         assert!(matches!(
-            decode(&encode_state(&b)),
-            Err(FormatError::Shape(_))
+            decode(br#"{"format":"ipm-telemetry","version":2,"type":"state"}"#),
+            Err(FormatError::Binary(_))
         ));
     }
 

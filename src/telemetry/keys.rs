@@ -41,11 +41,8 @@ pub struct KeyError {
 
 /// Checks that `value` can be a key chunk.
 pub fn check_chunk(what: &'static str, value: &str) -> Result<(), KeyError> {
-    let bad = value.is_empty()
-        || value.chars().any(|c| {
-            matches!(c, '/' | '*' | '$' | '?' | '#') || c.is_whitespace() || c.is_control()
-        });
-    if bad {
+    // The rule lives with the FMU parameters, which are checked without this module.
+    if !crate::unit::telemetry::is_key_chunk(value) {
         Err(KeyError {
             what,
             value: value.to_string(),
@@ -57,21 +54,7 @@ pub fn check_chunk(what: &'static str, value: &str) -> Result<(), KeyError> {
 
 /// Turns any text into a valid key chunk (invalid characters become `_`).
 pub fn sanitize(value: &str) -> String {
-    let s: String = value
-        .chars()
-        .map(|c| {
-            if matches!(c, '/' | '*' | '$' | '?' | '#') || c.is_whitespace() || c.is_control() {
-                '_'
-            } else {
-                c
-            }
-        })
-        .collect();
-    if s.is_empty() {
-        "_".into()
-    } else {
-        s
-    }
+    crate::unit::telemetry::to_key_chunk(value)
 }
 
 /// The key of one stream of one unit.

@@ -1,53 +1,55 @@
-//! MCAP recording: zstd chunks, one JSON message per sample, `jsonschema` schemas.
+//! MCAP recording: zstd chunks, one channel per unit and signal group, protobuf messages.
 //!
-//! Channels: `ipm/<run>/<unit>/state` (one per unit: every signal of a sample in one message,
-//! the signal groups as small objects, `{"time":0.01,"com":{"x":..,"xd":..},"zmp":..}`) and
-//! `ipm/<run>/<unit>/event`. `log_time = publish_time =` simulation time in ns, so Foxglove and
-//! PlotJuggler plot on the simulation clock. Metadata records: `ipm` (format and software
-//! versions, written first) and one `params` record per unit (written when its parameters
-//! arrive). A write error (a full disk) stops the sink: the file keeps every chunk written
-//! before it, and `ipm record --recover` makes it readable.
+//! Channels: `ipm/<run>/<unit>/state/<group>`, one per signal group of a unit (the text of a
+//! signal name before its first dot: `com.x` and `com.xd` go to `.../state/com`; signals
+//! without a dot to `.../state/main`), one protobuf message per sample with `time` and the
+//! group's fields (schema encoding `protobuf`, a `FileDescriptorSet`; see [`super::protobuf`]),
+//! `ipm/<run>/<unit>/event` (JSON with a `jsonschema`) and the same events as Foxglove's
+//! well-known `foxglove.Log` on `ipm/<run>/<unit>/log` (Foxglove's Log panel lists them). Channel metadata: `run`, `unit`,
+//! `group`, `signals` (the original names, in field order after `time`) and `units`.
+//! `log_time = publish_time =` simulation time in ns, so Foxglove and PlotJuggler plot on the
+//! simulation clock. Metadata records: `ipm` (format and software versions, written first)
+//! and one `params` record per unit (written when its parameters arrive). A write error (a
+//! full disk) stops the sink: the file keeps every chunk written before it, and
+//! `ipm record --recover` makes it readable.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
 use std::fs::File;
-use std::io::{BufWriter, Seek, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Compression, WriteOptions, Writer};
-use serde_json::{json, Map, Value};
+use serde_json::{json, Value};
 
-use super::format::{Event, RunParams, Signal, StateBatch};
+use super::format::{Event, EventKind, RunParams, Signal, StateBatch};
 use super::keys::{key, Stream};
+use super::mcap_writer::McapWriter;
+use super::protobuf::{foxglove_log, foxglove_log_descriptor, FlatMessage, LogLevel};
 use super::sink::{create_new_file, Sink};
 use super::TelemetryError;
 
 /// Uncompressed bytes per chunk: what a crash can lose at most (with the 1 s checkpoints).
-const CHUNK_SIZE: u64 = 1 << 20;
-
-/// The per-sample JSON layout of one signal list: text pieces around the values.
-#[derive(Debug, Clone)]
-struct Template {
-    /// `pieces[i]` comes before value slot `i`; the last piece closes the object.
-    pieces: Vec<String>,
-    /// Column of each value slot (`None`: the time).
-    slots: Vec<Option<usize>>,
-}
+const CHUNK_SIZE: usize = 1 << 20;
+/// zstd level of the chunks. Measured on a study recording: -3 writes 1.7x faster than level 1
+/// for 5 % more bytes; -7 another 1.1x faster for 17 % more. Compression is most of what a
+/// recording costs, so the fast levels pay.
+const ZSTD_LEVEL: i32 = -3;
 
 /// A group name (`None`: a top-level signal) and its fields with their column numbers.
 type Group<'a> = (Option<&'a str>, Vec<(&'a str, usize)>);
 
-/// Signals grouped by their prefix, in order of first appearance.
+/// Group of the signals without a dot.
+pub const MAIN_GROUP: &str = "main";
+
+/// Signals grouped by their prefix, in order of first appearance; the signals without a
+/// prefix form one group, [`MAIN_GROUP`].
 fn groups(signals: &[Signal]) -> Vec<Group<'_>> {
     let mut out: Vec<Group<'_>> = Vec::new();
     for (i, s) in signals.iter().enumerate() {
-        match s.split() {
-            (Some(g), field) => match out.iter_mut().find(|(name, _)| *name == Some(g)) {
-                Some((_, fields)) => fields.push((field, i)),
-                None => out.push((Some(g), vec![(field, i)])),
-            },
-            (None, name) => out.push((None, vec![(name, i)])),
+        let (g, field) = s.split();
+        match out.iter_mut().find(|(name, _)| *name == g) {
+            Some((_, fields)) => fields.push((field, i)),
+            None => out.push((g, vec![(field, i)])),
         }
     }
     out
@@ -57,94 +59,20 @@ fn quoted(s: &str) -> String {
     serde_json::to_string(s).unwrap_or_else(|_| "\"?\"".into())
 }
 
-impl Template {
-    fn new(signals: &[Signal]) -> Self {
-        let mut pieces = vec![String::from("{\"time\":")];
-        let mut slots = vec![None];
-        let mut cur = String::new();
-        for (group, fields) in groups(signals) {
-            match group {
-                None => {
-                    let (name, col) = fields[0];
-                    cur.push_str(&format!(",{}:", quoted(name)));
-                    pieces.push(std::mem::take(&mut cur));
-                    slots.push(Some(col));
-                }
-                Some(g) => {
-                    cur.push_str(&format!(",{}:{{", quoted(g)));
-                    for (k, (field, col)) in fields.iter().enumerate() {
-                        if k > 0 {
-                            cur.push(',');
-                        }
-                        cur.push_str(&format!("{}:", quoted(field)));
-                        pieces.push(std::mem::take(&mut cur));
-                        slots.push(Some(*col));
-                    }
-                    cur.push('}');
-                }
-            }
-        }
-        cur.push('}');
-        pieces.push(cur);
-        Self { pieces, slots }
-    }
-
-    /// Writes sample `row` of `b` into `out`.
-    fn render(&self, b: &StateBatch, row: usize, out: &mut String, fmt: &mut ryu::Buffer) {
-        out.clear();
-        for (piece, slot) in self.pieces.iter().zip(&self.slots) {
-            out.push_str(piece);
-            let v = match slot {
-                None => b.time[row],
-                Some(c) => b.values[*c][row],
-            };
-            if v.is_finite() {
-                out.push_str(fmt.format_finite(v));
-            } else {
-                out.push_str("null");
-            }
-        }
-        if let Some(last) = self.pieces.last() {
-            out.push_str(last);
-        }
+/// `com` -> `Com`: the protobuf message name of a group.
+fn message_name(group: &str) -> String {
+    let mut c = group.chars();
+    match c.next() {
+        Some(f) => f.to_ascii_uppercase().to_string() + c.as_str(),
+        None => String::new(),
     }
 }
 
-/// The JSON schema of a signal list's messages.
-fn state_schema(unit: &str, signals: &[Signal]) -> Value {
-    let number = |unit: &str| {
-        let description = if unit.is_empty() {
-            "dimensionless (flags: 0 or 1)".to_string()
-        } else {
-            format!("unit: {unit}")
-        };
-        json!({"type": "number", "description": description})
-    };
-    let mut props = Map::new();
-    props.insert(
-        "time".into(),
-        json!({"type": "number", "description": "simulation time, s"}),
-    );
-    for (group, fields) in groups(signals) {
-        match group {
-            None => {
-                let (name, col) = fields[0];
-                props.insert(name.into(), number(&signals[col].unit));
-            }
-            Some(g) => {
-                let mut inner = Map::new();
-                for (field, col) in fields {
-                    inner.insert(field.into(), number(&signals[col].unit));
-                }
-                props.insert(g.into(), json!({"type": "object", "properties": inner}));
-            }
-        }
-    }
-    json!({
-        "title": format!("ipm state of {unit}"),
-        "type": "object",
-        "properties": props,
-    })
+/// One group channel of a unit: its id, its columns and its message type.
+struct GroupChannel {
+    id: u16,
+    columns: Vec<usize>,
+    message: FlatMessage,
 }
 
 fn event_schema() -> Value {
@@ -168,22 +96,16 @@ fn nanos(t: f64) -> u64 {
     }
 }
 
-struct StateChannel {
-    id: u16,
-    template: Template,
-}
-
 /// Writes telemetry into an MCAP file.
-pub struct McapSink<W: Write + Seek = BufWriter<File>> {
-    writer: Option<Writer<W>>,
+pub struct McapSink<W: Write = BufWriter<File>> {
+    writer: Option<McapWriter<W>>,
     path: PathBuf,
-    states: HashMap<(String, String, Vec<Signal>), StateChannel>,
-    events: HashMap<(String, String), u16>,
-    sequence: u32,
-    line: String,
+    states: HashMap<(String, String, Vec<Signal>), Vec<GroupChannel>>,
+    /// Per unit: the JSON event channel and its `foxglove.Log` twin.
+    events: HashMap<(String, String), (u16, u16)>,
+    buf: Vec<u8>,
     fmt: ryu::Buffer,
     failed: Option<String>,
-    messages: u64,
 }
 
 impl McapSink<BufWriter<File>> {
@@ -194,19 +116,16 @@ impl McapSink<BufWriter<File>> {
     }
 }
 
-impl<W: Write + Seek> McapSink<W> {
-    /// A sink over any seekable writer (`path` names it in messages).
+impl<W: Write> McapSink<W> {
+    /// A sink over any writer (`path` names it in messages).
     pub fn from_writer(w: W, path: PathBuf) -> Result<Self, TelemetryError> {
-        let options = WriteOptions::new()
-            .compression(Some(Compression::Zstd))
-            .chunk_size(Some(CHUNK_SIZE))
-            .profile("")
-            .library(format!("ipm {}", env!("CARGO_PKG_VERSION")));
-        let mcap_err = |e: mcap::McapError| TelemetryError::Mcap {
-            path: path.clone(),
-            message: e.to_string(),
-        };
-        let mut writer = options.create(w).map_err(mcap_err)?;
+        let library = format!("ipm {}", env!("CARGO_PKG_VERSION"));
+        let mut writer = McapWriter::new(w, &library, CHUNK_SIZE, ZSTD_LEVEL).map_err(|e| {
+            TelemetryError::Mcap {
+                path: path.clone(),
+                message: e.to_string(),
+            }
+        })?;
         let mut meta = BTreeMap::new();
         if let Value::Object(m) = super::software() {
             for (k, v) in m {
@@ -214,21 +133,19 @@ impl<W: Write + Seek> McapSink<W> {
             }
         }
         writer
-            .write_metadata(&Metadata {
-                name: "ipm".into(),
-                metadata: meta,
-            })
-            .map_err(mcap_err)?;
+            .metadata("ipm", &meta)
+            .map_err(|e| TelemetryError::Mcap {
+                path: path.clone(),
+                message: e.to_string(),
+            })?;
         Ok(Self {
             writer: Some(writer),
             path,
             states: HashMap::new(),
             events: HashMap::new(),
-            sequence: 0,
-            line: String::with_capacity(512),
+            buf: Vec::with_capacity(512),
             fmt: ryu::Buffer::new(),
             failed: None,
-            messages: 0,
         })
     }
 
@@ -239,26 +156,24 @@ impl<W: Write + Seek> McapSink<W> {
 
     /// Messages written so far.
     pub fn messages(&self) -> u64 {
-        self.messages
+        self.writer.as_ref().map_or(0, McapWriter::message_count)
     }
 
-    fn fail(&mut self, e: mcap::McapError) -> TelemetryError {
+    fn fail(&mut self, e: std::io::Error) -> TelemetryError {
         let message = format!(
             "{e}; the file keeps every chunk written before this error (run `ipm record --recover {}` to make it readable)",
             self.path.display()
         );
         self.failed = Some(message.clone());
         // Writing on would only fail again: stop here, without the summary.
-        if let Some(w) = self.writer.take() {
-            drop(w.into_inner());
-        }
+        self.writer = None;
         TelemetryError::Mcap {
             path: self.path.clone(),
             message,
         }
     }
 
-    fn writer(&mut self) -> Result<&mut Writer<W>, TelemetryError> {
+    fn writer(&mut self) -> Result<&mut McapWriter<W>, TelemetryError> {
         match (&mut self.writer, &self.failed) {
             (Some(w), _) => Ok(w),
             (None, failed) => Err(TelemetryError::Mcap {
@@ -270,49 +185,51 @@ impl<W: Write + Seek> McapSink<W> {
         }
     }
 
-    fn state_channel(&mut self, b: &StateBatch) -> Result<&StateChannel, TelemetryError> {
-        let k = (b.run.clone(), b.unit.clone(), b.signals.clone());
-        if !self.states.contains_key(&k) {
-            let schema = state_schema(&b.unit, &b.signals).to_string();
-            let units: BTreeMap<&str, &str> = b
-                .signals
+    /// Adds the group channels of a signal list of a unit.
+    fn add_state_channels(&mut self, b: &StateBatch) -> Result<Vec<GroupChannel>, TelemetryError> {
+        let mut out = Vec::new();
+        for (group, fields) in groups(&b.signals) {
+            let group = group.unwrap_or(MAIN_GROUP);
+            let names: Vec<&str> = fields.iter().map(|(f, _)| *f).collect();
+            let message = FlatMessage::new(&message_name(group), &names);
+            let signals: Vec<&str> = fields
                 .iter()
-                .map(|s| (s.name.as_str(), s.unit.as_str()))
+                .map(|(_, c)| b.signals[*c].name.as_str())
+                .collect();
+            let units: BTreeMap<&str, &str> = fields
+                .iter()
+                .map(|(_, c)| (b.signals[*c].name.as_str(), b.signals[*c].unit.as_str()))
                 .collect();
             let meta = BTreeMap::from([
                 ("run".to_string(), b.run.clone()),
                 ("unit".to_string(), b.unit.clone()),
+                ("group".to_string(), group.to_string()),
+                (
+                    "signals".to_string(),
+                    serde_json::to_string(&signals).unwrap_or_default(),
+                ),
                 (
                     "units".to_string(),
                     serde_json::to_string(&units).unwrap_or_default(),
                 ),
             ]);
-            let topic = key(&b.run, &b.unit, Stream::State);
+            let topic = format!("{}/{group}", key(&b.run, &b.unit, Stream::State));
             let w = self.writer()?;
+            let sid = w.add_schema(&message.full_name, "protobuf", &message.descriptor_set());
             let id = w
-                .add_schema(
-                    &format!("ipm.state.{}", b.unit),
-                    "jsonschema",
-                    schema.as_bytes(),
-                )
-                .and_then(|sid| w.add_channel(sid, &topic, "json", &meta));
-            let id = id.map_err(|e| self.fail(e))?;
-            self.states.insert(
-                k.clone(),
-                StateChannel {
-                    id,
-                    template: Template::new(&b.signals),
-                },
-            );
+                .add_channel(sid, &topic, "protobuf", meta)
+                .map_err(|e| self.fail(e))?;
+            out.push(GroupChannel {
+                id,
+                columns: fields.iter().map(|(_, c)| *c).collect(),
+                message,
+            });
         }
-        self.states.get(&k).ok_or_else(|| TelemetryError::Mcap {
-            path: self.path.clone(),
-            message: "channel table lost an entry".into(),
-        })
+        Ok(out)
     }
 }
 
-impl<W: Write + Seek> Sink for McapSink<W> {
+impl<W: Write> Sink for McapSink<W> {
     fn params(&mut self, p: &RunParams) -> Result<(), TelemetryError> {
         let mut meta = BTreeMap::from([
             ("run".to_string(), p.run.clone()),
@@ -336,46 +253,40 @@ impl<W: Write + Seek> Sink for McapSink<W> {
             }
         }
         meta.insert("software".into(), p.software.to_string());
-        let r = self.writer()?.write_metadata(&Metadata {
-            name: "params".into(),
-            metadata: meta,
-        });
+        let r = self.writer()?.metadata("params", &meta);
         r.map_err(|e| self.fail(e))
     }
 
     fn state(&mut self, b: &StateBatch) -> Result<(), TelemetryError> {
-        let (id, template) = {
-            let c = self.state_channel(b)?;
-            (c.id, c.template.clone())
+        let k = (b.run.clone(), b.unit.clone(), b.signals.clone());
+        let channels = match self.states.remove(&k) {
+            Some(c) => c,
+            None => self.add_state_channels(b)?,
         };
-        let mut line = std::mem::take(&mut self.line);
-        let mut fmt = ryu::Buffer::new();
+        let mut buf = std::mem::take(&mut self.buf);
         let mut result = Ok(());
-        for row in 0..b.len() {
-            template.render(b, row, &mut line, &mut fmt);
+        'rows: for row in 0..b.len() {
             let t = nanos(b.time[row]);
-            let header = MessageHeader {
-                channel_id: id,
-                sequence: self.sequence,
-                log_time: t,
-                publish_time: t,
-            };
-            self.sequence = self.sequence.wrapping_add(1);
-            let w = self.writer()?;
-            if let Err(e) = w.write_to_known_channel(&header, line.as_bytes()) {
-                result = Err(self.fail(e));
-                break;
+            for c in &channels {
+                let values = c.columns.iter().map(|&col| b.values[col][row]);
+                c.message
+                    .encode(&mut buf, std::iter::once(b.time[row]).chain(values));
+                let w = self.writer()?;
+                if let Err(e) = w.message(c.id, t, t, &buf) {
+                    result = Err(self.fail(e));
+                    break 'rows;
+                }
             }
-            self.messages += 1;
         }
-        self.line = line;
+        self.buf = buf;
+        self.states.insert(k, channels);
         result
     }
 
     fn event(&mut self, e: &Event) -> Result<(), TelemetryError> {
         let k = (e.run.clone(), e.unit.clone());
-        let id = match self.events.get(&k) {
-            Some(id) => *id,
+        let (id, log_id) = match self.events.get(&k) {
+            Some(ids) => *ids,
             None => {
                 let topic = key(&e.run, &e.unit, Stream::Event);
                 let meta = BTreeMap::from([
@@ -384,12 +295,18 @@ impl<W: Write + Seek> Sink for McapSink<W> {
                 ]);
                 let schema = event_schema().to_string();
                 let w = self.writer()?;
-                let id = w
-                    .add_schema("ipm.event", "jsonschema", schema.as_bytes())
-                    .and_then(|sid| w.add_channel(sid, &topic, "json", &meta))
+                let sid = w.add_schema("ipm.event", "jsonschema", schema.as_bytes());
+                let log_sid = w.add_schema("foxglove.Log", "protobuf", &foxglove_log_descriptor());
+                let ids = w
+                    .add_channel(sid, &topic, "json", meta.clone())
+                    .and_then(|id| {
+                        let log_topic = format!("ipm/{}/{}/log", e.run, e.unit);
+                        w.add_channel(log_sid, &log_topic, "protobuf", meta)
+                            .map(|log| (id, log))
+                    })
                     .map_err(|err| self.fail(err))?;
-                self.events.insert(k, id);
-                id
+                self.events.insert(k, ids);
+                ids
             }
         };
         let mut text = String::new();
@@ -405,23 +322,28 @@ impl<W: Write + Seek> Sink for McapSink<W> {
             quoted(&e.detail)
         );
         let t = nanos(e.time);
-        let header = MessageHeader {
-            channel_id: id,
-            sequence: self.sequence,
-            log_time: t,
-            publish_time: t,
+        let level = if e.kind == EventKind::Fallen {
+            LogLevel::Warning
+        } else {
+            LogLevel::Info
         };
-        self.sequence = self.sequence.wrapping_add(1);
-        let r = self
-            .writer()?
-            .write_to_known_channel(&header, text.as_bytes());
-        r.map_err(|err| self.fail(err))?;
-        self.messages += 1;
-        Ok(())
+        let line = if e.detail.is_empty() {
+            e.kind.as_str().to_string()
+        } else {
+            format!("{}: {}", e.kind.as_str(), e.detail)
+        };
+        let mut log = std::mem::take(&mut self.buf);
+        foxglove_log(&mut log, e.time, level, &line, &e.unit);
+        let w = self.writer()?;
+        let r = w
+            .message(id, t, t, text.as_bytes())
+            .and_then(|()| w.message(log_id, t, t, &log));
+        self.buf = log;
+        r.map_err(|err| self.fail(err))
     }
 
     fn checkpoint(&mut self) -> Result<(), TelemetryError> {
-        let r = self.writer()?.flush();
+        let r = self.writer()?.checkpoint();
         r.map_err(|e| self.fail(e))
     }
 
@@ -432,19 +354,13 @@ impl<W: Write + Seek> Sink for McapSink<W> {
                 message: msg.clone(),
             });
         }
-        let Some(mut w) = self.writer.take() else {
+        let Some(w) = self.writer.take() else {
             return Ok(self.path.clone());
         };
-        if let Err(e) = w.finish() {
-            self.writer = Some(w);
-            return Err(self.fail(e));
+        match w.finish() {
+            Ok(_) => Ok(self.path.clone()),
+            Err(e) => Err(self.fail(e)),
         }
-        let mut inner = w.into_inner();
-        inner.flush().map_err(|source| TelemetryError::Io {
-            path: self.path.clone(),
-            source,
-        })?;
-        Ok(self.path.clone())
     }
 }
 
@@ -453,31 +369,55 @@ mod tests {
     use super::*;
 
     #[test]
-    fn samples_render_as_grouped_json_matching_the_schema() {
+    fn one_protobuf_channel_per_group_with_the_signal_names() {
         let signals = vec![
             Signal::new("com.x", "m"),
             Signal::new("zmp", "m"),
             Signal::new("com.xd", "m/s"),
+            Signal::new("fallen", ""),
         ];
         let b = StateBatch {
             run: "r".into(),
             unit: "u".into(),
             seq: 0,
-            signals: signals.clone(),
-            time: vec![0.5],
-            values: vec![vec![0.25], vec![f64::NAN], vec![-1.0]],
+            signals,
+            time: vec![0.5, 0.75],
+            values: vec![
+                vec![0.25, 0.5],
+                vec![f64::NAN, 1.0],
+                vec![-1.0, -2.0],
+                vec![0.0, 1.0],
+            ],
         };
-        let mut out = String::new();
-        Template::new(&signals).render(&b, 0, &mut out, &mut ryu::Buffer::new());
-        let v: Value = serde_json::from_str(&out).unwrap();
-        assert_eq!(v["time"], 0.5);
-        assert_eq!(v["com"]["x"], 0.25);
-        assert_eq!(v["com"]["xd"], -1.0);
-        assert!(v["zmp"].is_null());
-        let schema = state_schema("u", &signals);
+        let mut sink = McapSink::from_writer(Vec::new(), "mem.mcap".into()).unwrap();
+        sink.state(&b).unwrap();
+        let bytes = sink.writer.take().unwrap().finish().unwrap();
+        let msgs: Vec<_> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .collect::<Result<_, _>>()
+            .unwrap();
+        let topics: Vec<&str> = msgs.iter().map(|m| m.channel.topic.as_str()).collect();
         assert_eq!(
-            schema["properties"]["com"]["properties"]["xd"]["type"],
-            "number"
+            topics,
+            [
+                "ipm/r/u/state/com",
+                "ipm/r/u/state/main",
+                "ipm/r/u/state/com",
+                "ipm/r/u/state/main"
+            ]
         );
+        let com = &msgs[0];
+        assert_eq!(com.channel.metadata["signals"], r#"["com.x","com.xd"]"#);
+        assert_eq!(com.channel.message_encoding, "protobuf");
+        let schema = com.channel.schema.as_ref().unwrap();
+        assert_eq!(
+            (schema.name.as_str(), schema.encoding.as_str()),
+            ("ipm.Com", "protobuf")
+        );
+        // time, x, xd: three tagged doubles.
+        assert_eq!(com.data.len(), 27);
+        assert_eq!(com.data[19..27], (-1.0f64).to_le_bytes());
+        assert_eq!(msgs[1].channel.metadata["group"], "main");
+        assert_eq!(msgs[2].log_time, 750_000_000);
     }
 }

@@ -1,4 +1,5 @@
-//! Telemetry (feature `telemetry`): run-loop samples streamed over Zenoh and recorded to MCAP
+//! Telemetry (features `telemetry-publish`: the Zenoh publisher; `telemetry`: also the
+//! recorder and the files): run-loop samples streamed over Zenoh and recorded to MCAP
 //! and Rerun files.
 //!
 //! - [`format`]: the versioned JSON wire format (state batches, events, run parameters).
@@ -13,24 +14,36 @@
 //! This module owns everything that knows Zenoh, MCAP or Rerun; the run loop stays unaware.
 //! The format and the set-up are described for users in `docs/telemetry.md`.
 
+#[cfg(feature = "telemetry")]
 pub mod cli;
+#[cfg(feature = "telemetry")]
 pub mod direct;
 pub mod format;
 pub mod keys;
+#[cfg(feature = "telemetry")]
 pub mod mcap_sink;
+#[cfg(feature = "telemetry")]
+pub mod mcap_writer;
+#[cfg(feature = "telemetry")]
+pub mod protobuf;
 pub mod publisher;
+#[cfg(feature = "telemetry")]
 pub mod recorder;
+#[cfg(feature = "telemetry")]
 pub mod recover;
 pub mod rows;
+#[cfg(feature = "telemetry")]
 pub mod rrd_sink;
 pub mod session;
 pub mod signals;
+#[cfg(feature = "telemetry")]
 pub mod sink;
 
 use std::path::PathBuf;
 
 pub use format::{Event, EventKind, Message, RunParams, Signal, StateBatch};
 pub use publisher::{Publisher, PublisherConfig, PublisherStats};
+#[cfg(feature = "telemetry")]
 pub use recorder::{Recorder, RecorderStats};
 pub use session::{Role, TelemetrySession, ZenohOptions};
 pub use signals::model_signals;

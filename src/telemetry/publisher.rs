@@ -17,10 +17,10 @@ use serde_json::Value;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
+use super::format::Signal;
 use super::format::{encode_event, encode_params, encode_state, Event, EventKind, RunParams};
-use super::format::{Signal, StateBatch};
 use super::keys::{check_chunk, key, Stream};
-use super::rows::RowBuffer;
+use super::rows::{RowBlock, RowBuffer};
 use super::session::{Role, TelemetrySession, ZenohOptions};
 use super::signals::EventDetector;
 use super::TelemetryError;
@@ -88,7 +88,7 @@ pub struct PublisherStats {
 }
 
 enum Outgoing {
-    State(StateBatch),
+    State(RowBlock),
     Event(Event),
 }
 
@@ -197,16 +197,20 @@ impl Publisher {
                 let mut s = PublisherStats::default();
                 for msg in rx {
                     match msg {
-                        Outgoing::State(b) => match state.put(encode_state(&b)).wait() {
-                            Ok(()) => {
-                                s.samples_sent += b.len() as u64;
-                                s.batches_sent += 1;
+                        // Columns and bytes are made here, off the simulation thread.
+                        Outgoing::State(rows) => {
+                            let b = rows.into_batch();
+                            match state.put(encode_state(&b)).wait() {
+                                Ok(()) => {
+                                    s.samples_sent += b.len() as u64;
+                                    s.batches_sent += 1;
+                                }
+                                Err(e) => {
+                                    s.samples_dropped += b.len() as u64;
+                                    s.last_error = Some(e.to_string());
+                                }
                             }
-                            Err(e) => {
-                                s.samples_dropped += b.len() as u64;
-                                s.last_error = Some(e.to_string());
-                            }
-                        },
+                        }
                         Outgoing::Event(e) => match events.put(encode_event(&e)).wait() {
                             Ok(()) => s.events_sent += 1,
                             Err(err) => {
@@ -271,7 +275,7 @@ impl Publisher {
     /// Sends the buffered samples now, however few.
     pub fn flush(&mut self) {
         self.batch_started = None;
-        if let Some(b) = self.rows.take() {
+        if let Some(b) = self.rows.take_block() {
             self.enqueue(b);
         }
     }
@@ -336,7 +340,7 @@ impl Publisher {
         }
     }
 
-    fn enqueue(&mut self, b: StateBatch) {
+    fn enqueue(&mut self, b: RowBlock) {
         let n = b.len() as u64;
         let Some(tx) = &self.tx else {
             self.stats.samples_dropped += n;

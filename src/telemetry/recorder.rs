@@ -12,6 +12,7 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
@@ -131,34 +132,35 @@ impl Ingest {
         let id = (run.to_string(), unit.to_string());
         let is_new = !self.units.contains_key(&id);
         let seen = self.units.entry(id.clone()).or_default();
-        match &msg {
+        let wants_params = is_new && !matches!(msg, Message::Params(_));
+        match msg {
             Message::State(b) => {
                 if b.seq > seen.next_state {
                     self.stats.missing_messages += b.seq - seen.next_state;
                 }
                 seen.next_state = seen.next_state.max(b.seq + 1);
-                self.sinks.state(b)?;
+                let n = b.len() as u64;
+                self.sinks.state_shared(Arc::new(b))?;
                 self.stats.batches += 1;
-                self.stats.samples += b.len() as u64;
+                self.stats.samples += n;
             }
             Message::Event(e) => {
                 if e.seq > seen.next_event {
                     self.stats.missing_messages += e.seq - seen.next_event;
                 }
                 seen.next_event = seen.next_event.max(e.seq + 1);
-                self.sinks.event(e)?;
+                self.sinks.event(&e)?;
                 self.stats.events += 1;
             }
             Message::Params(p) => {
                 // Announced once and served on request: keep the first copy only.
                 if !seen.params {
                     seen.params = true;
-                    self.sinks.params(p)?;
+                    self.sinks.params(&p)?;
                     self.stats.params += 1;
                 }
             }
         }
-        let wants_params = is_new && !matches!(msg, Message::Params(_));
         Ok(wants_params.then_some(id))
     }
 

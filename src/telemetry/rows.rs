@@ -1,11 +1,12 @@
-//! Collects samples of one unit into columnar [`StateBatch`]es, and reads run-loop samples
-//! through the signal extractors. Used by the Zenoh publisher and by direct recording alike.
+//! Collects samples of one unit into [`StateBatch`]es. The simulation thread only appends a
+//! row to one flat buffer (a few ns); turning rows into the format's columns happens on the
+//! thread that sends or writes them ([`RowBlock::into_batch`]). Used by the Zenoh publisher
+//! and by direct recording alike.
 
 use crate::run::Sample;
 
 use super::format::{Signal, StateBatch};
-use super::signals::{model_signals, Extractor};
-use crate::model::ModelKind;
+use super::signals::{sample_slot, sample_values};
 
 /// Builds batches of a fixed signal list.
 #[derive(Debug, Clone)]
@@ -13,34 +14,67 @@ pub struct RowBuffer {
     run: String,
     unit: String,
     signals: Vec<Signal>,
-    extractors: Vec<Option<Extractor>>,
+    /// Slot in [`sample_values`] of each signal.
+    slots: Vec<usize>,
     capacity: usize,
     seq: u64,
-    time: Vec<f64>,
-    values: Vec<Vec<f64>>,
+    /// Row-major: time, then the signals, per sample.
+    rows: Vec<f64>,
+}
+
+/// Rows taken out of a [`RowBuffer`], not yet in columns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RowBlock {
+    run: String,
+    unit: String,
+    signals: Vec<Signal>,
+    seq: u64,
+    rows: Vec<f64>,
+}
+
+impl RowBlock {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.rows.len() / (self.signals.len() + 1)
+    }
+
+    /// Whether the block holds no sample.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// The samples in columns, as the format sends them.
+    pub fn into_batch(self) -> StateBatch {
+        let width = self.signals.len() + 1;
+        let n = self.len();
+        let column = |c: usize| -> Vec<f64> { (0..n).map(|r| self.rows[r * width + c]).collect() };
+        StateBatch {
+            time: column(0),
+            values: (1..width).map(column).collect(),
+            run: self.run,
+            unit: self.unit,
+            seq: self.seq,
+            signals: self.signals,
+        }
+    }
 }
 
 impl RowBuffer {
     /// A buffer for `signals`, sending a batch every `capacity` samples (at least 1).
     pub fn new(run: &str, unit: &str, signals: Vec<Signal>, capacity: usize) -> Self {
         let capacity = capacity.max(1);
-        // Any signal a run-loop sample carries gets its extractor, looked up by name, so
+        // Any signal a run-loop sample carries gets its slot, looked up by name, so
         // `push_sample` works for every signal list built from the variable tables.
-        let all = model_signals(ModelKind::Elippfm);
-        let extractors = signals
-            .iter()
-            .map(|s| all.iter().find(|(a, _)| a.name == s.name).map(|(_, e)| *e))
-            .collect();
-        let n = signals.len();
+        let slots = signals.iter().map(|s| sample_slot(&s.name)).collect();
+        let width = signals.len() + 1;
         Self {
             run: run.to_string(),
             unit: unit.to_string(),
             signals,
-            extractors,
+            slots,
             capacity,
             seq: 0,
-            time: Vec::with_capacity(capacity),
-            values: (0..n).map(|_| Vec::with_capacity(capacity)).collect(),
+            rows: Vec::with_capacity(capacity * width),
         }
     }
 
@@ -51,55 +85,77 @@ impl RowBuffer {
 
     /// Samples buffered now.
     pub fn len(&self) -> usize {
-        self.time.len()
+        self.rows.len() / (self.signals.len() + 1)
     }
 
     /// Whether nothing is buffered.
     pub fn is_empty(&self) -> bool {
-        self.time.is_empty()
+        self.rows.is_empty()
     }
 
     /// Whether the buffer holds a full batch.
     pub fn is_full(&self) -> bool {
-        self.time.len() >= self.capacity
+        self.len() >= self.capacity
     }
 
     /// Adds one sample: `values` in signal order (missing values become NaN, extra ones are
     /// ignored).
     pub fn push(&mut self, time: f64, values: &[f64]) {
-        self.time.push(time);
-        for (i, col) in self.values.iter_mut().enumerate() {
-            col.push(values.get(i).copied().unwrap_or(f64::NAN));
-        }
+        self.rows.push(time);
+        let n = self.signals.len();
+        self.rows
+            .extend((0..n).map(|i| values.get(i).copied().unwrap_or(f64::NAN)));
     }
 
     /// Adds a run-loop sample; signals a sample does not carry get NaN.
     pub fn push_sample(&mut self, s: &Sample) {
-        self.time.push(s.time);
-        for (col, ex) in self.values.iter_mut().zip(&self.extractors) {
-            col.push(ex.map_or(f64::NAN, |f| f(s)));
+        let all = sample_values(s);
+        self.rows.push(s.time);
+        self.rows.extend(self.slots.iter().map(|&i| all[i]));
+    }
+
+    /// The buffered rows (`None` if empty); the buffer starts over.
+    pub fn take_block(&mut self) -> Option<RowBlock> {
+        if self.rows.is_empty() {
+            return None;
         }
+        let cap = self.capacity * (self.signals.len() + 1);
+        let block = RowBlock {
+            run: self.run.clone(),
+            unit: self.unit.clone(),
+            signals: self.signals.clone(),
+            seq: self.seq,
+            rows: std::mem::replace(&mut self.rows, Vec::with_capacity(cap)),
+        };
+        self.seq += 1;
+        Some(block)
     }
 
     /// The buffered samples as a batch (`None` if empty); the buffer starts over.
     pub fn take(&mut self) -> Option<StateBatch> {
-        if self.time.is_empty() {
-            return None;
-        }
-        let cap = self.capacity;
-        let batch = StateBatch {
-            run: self.run.clone(),
-            unit: self.unit.clone(),
-            seq: self.seq,
-            signals: self.signals.clone(),
-            time: std::mem::replace(&mut self.time, Vec::with_capacity(cap)),
-            values: self
-                .values
-                .iter_mut()
-                .map(|c| std::mem::replace(c, Vec::with_capacity(cap)))
-                .collect(),
-        };
-        self.seq += 1;
-        Some(batch)
+        self.take_block().map(RowBlock::into_batch)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_become_columns_in_signal_order() {
+        let signals = vec![Signal::new("com.x", "m"), Signal::new("cp", "m")];
+        let mut r = RowBuffer::new("r", "u", signals, 2);
+        r.push(0.0, &[1.0, 2.0]);
+        assert!(!r.is_full());
+        r.push(0.5, &[3.0]);
+        assert!(r.is_full());
+        let b = r.take().expect("a batch");
+        assert_eq!(b.time, [0.0, 0.5]);
+        assert_eq!(b.values[0], [1.0, 3.0]);
+        assert_eq!(b.values[1][0], 2.0);
+        assert!(b.values[1][1].is_nan());
+        assert!(r.is_empty() && r.take().is_none());
+        r.push(1.0, &[0.0, 0.0]);
+        assert_eq!(r.take().map(|b| b.seq), Some(1));
     }
 }

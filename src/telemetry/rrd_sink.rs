@@ -1,21 +1,25 @@
 //! Rerun recording (.rrd): scalar time series on the `sim_time` timeline, events as text
 //! logs, the pendulum as simple 3D primitives.
 //!
-//! Entities (application id `ipm`): `/plots/<run>/<unit>/<group>/<field>` one Scalars series
-//! per signal (`com.x` -> `com/x`), sent column-wise with `send_columns`, one call per signal
-//! and batch; `/events/<run>/<unit>` TextLog (fallen at WARN level); `/params/<run>/<unit>` a
+//! Entities (application id `ipm`): `/plots/<run>/<unit>/<group>` one Scalars entity per
+//! signal group (as in the MCAP channels: `com.x`, `com.xd` in `com`; signals without a dot in
+//! `main`), one series per signal named by a static SeriesLines (`x`, `xd`), sent column-wise
+//! with `send_columns`, one call per group and batch (a row per entity carries its own id and
+//! time, so grouping costs a third of one entity per signal); `/events/<run>/<unit>` TextLog (fallen at WARN level); `/params/<run>/<unit>` a
 //! static TextDocument with the parameters as JSON; and, where the unit has `com.x` and
 //! `com.z`, `/world/<run>/<unit>/leg` (line strip ankle -> COM), `/world/<run>/<unit>/com`
 //! (point) and `/world/<run>/<unit>/ground` (CoP and capture point on the ground, z = 0),
 //! thinned to one pose per 10 ms of simulation time. Frame: x forward, z up, y = 0 (sagittal).
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use re_sdk::log::TimeColumn;
 use re_sdk::{RecordingStream, RecordingStreamBuilder};
-use re_sdk_types::archetypes::{LineStrips3D, Points3D, Scalars, TextDocument, TextLog};
+use re_sdk_types::archetypes::{
+    LineStrips3D, Points3D, Scalars, SeriesLines, TextDocument, TextLog,
+};
 use re_sdk_types::components::{Color, LineStrip3D, TextLogLevel};
 
 use super::format::{Event, EventKind, RunParams, StateBatch};
@@ -26,6 +30,8 @@ use super::TelemetryError;
 pub const TIMELINE: &str = "sim_time";
 /// Application id (a Rerun blueprint applies only to a matching id).
 pub const APPLICATION_ID: &str = "ipm";
+/// Rows per plot chunk (at 1 kHz: 8 s of simulation; a checkpoint sends fewer).
+const ROWS_PER_CHUNK: usize = 8192;
 /// Simulation time between two 3D poses, s.
 const WORLD_EVERY: f64 = 0.01;
 
@@ -35,10 +41,30 @@ pub struct RrdSink {
     path: PathBuf,
     /// Simulation time of the last 3D pose per (run, unit).
     last_pose: HashMap<(String, String), f64>,
+    /// Plot entities whose series names are logged.
+    named: HashSet<String>,
+    /// Rows per (run, unit) not yet sent: Rerun pays per chunk (schema, ids), so rows are
+    /// sent in chunks of [`ROWS_PER_CHUNK`], and at every checkpoint.
+    pending: HashMap<(String, String), StateBatch>,
+    /// Streaming to a viewer (no file): checkpoints do not wait for the network.
+    live: bool,
 }
 
-fn entity_part(name: &str) -> String {
-    name.replace('.', "/")
+/// Where a live Rerun viewer listens by default (`rerun` started on this machine).
+pub const DEFAULT_VIEWER_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
+
+/// Signal columns by group, in order of first appearance: (group, [(field, column)]).
+fn plot_groups(b: &StateBatch) -> Vec<(&str, Vec<(&str, usize)>)> {
+    let mut out: Vec<(&str, Vec<(&str, usize)>)> = Vec::new();
+    for (i, s) in b.signals.iter().enumerate() {
+        let (g, field) = s.split();
+        let g = g.unwrap_or(super::mcap_sink::MAIN_GROUP);
+        match out.iter_mut().find(|(name, _)| *name == g) {
+            Some((_, fields)) => fields.push((field, i)),
+            None => out.push((g, vec![(field, i)])),
+        }
+    }
+    out
 }
 
 impl RrdSink {
@@ -59,6 +85,30 @@ impl RrdSink {
             rec: Some(rec),
             path,
             last_pose: HashMap::new(),
+            named: HashSet::new(),
+            pending: HashMap::new(),
+            live: false,
+        })
+    }
+
+    /// Streams to a running Rerun viewer at `url` (e.g. [`DEFAULT_VIEWER_URL`]) instead of a
+    /// file. The viewer may start later or go away: data is sent when it is there, and the
+    /// recording of the other sinks never waits for it.
+    pub fn connect(url: &str, recording: &str) -> Result<Self, TelemetryError> {
+        let rec = RecordingStreamBuilder::new(APPLICATION_ID)
+            .recording_name(recording)
+            .connect_grpc_opts(url)
+            .map_err(|e| TelemetryError::Rerun {
+                path: PathBuf::from(url),
+                message: format!("connecting to a Rerun viewer: {e}"),
+            })?;
+        Ok(Self {
+            rec: Some(rec),
+            path: PathBuf::from(url),
+            last_pose: HashMap::new(),
+            named: HashSet::new(),
+            pending: HashMap::new(),
+            live: true,
         })
     }
 
@@ -78,6 +128,59 @@ impl RrdSink {
             path: self.path.clone(),
             message: message.to_string(),
         }
+    }
+
+    /// Sends one unit's pending rows.
+    fn flush_unit(&mut self, k: &(String, String)) -> Result<(), TelemetryError> {
+        match self.pending.remove(k) {
+            Some(b) => self.send(&b),
+            None => Ok(()),
+        }
+    }
+
+    /// Sends every unit's pending rows.
+    fn flush_pending(&mut self) -> Result<(), TelemetryError> {
+        let keys: Vec<_> = self.pending.keys().cloned().collect();
+        let mut first = Ok(());
+        for k in keys {
+            if let Err(e) = self.flush_unit(&k) {
+                if first.is_ok() {
+                    first = Err(e);
+                }
+            }
+        }
+        first
+    }
+
+    /// Sends a batch: one `send_columns` per signal group, then the 3D poses.
+    fn send(&mut self, b: &StateBatch) -> Result<(), TelemetryError> {
+        {
+            // A handle (an Arc): the loop also updates `self.named`.
+            let rec = self.rec()?.clone();
+            let index = [TimeColumn::new_duration_secs(
+                TIMELINE,
+                b.time.iter().copied(),
+            )];
+            for (group, fields) in plot_groups(b) {
+                let entity = format!("plots/{}/{}/{group}", b.run, b.unit);
+                if !self.named.contains(&entity) {
+                    let names: Vec<&str> = fields.iter().map(|(f, _)| *f).collect();
+                    rec.log_static(entity.clone(), &SeriesLines::new().with_names(names))
+                        .map_err(|e| self.err(e))?;
+                }
+                let flat: Vec<f64> = (0..b.len())
+                    .flat_map(|r| fields.iter().map(move |(_, c)| b.values[*c][r]))
+                    .collect();
+                let cols = Scalars::update_fields()
+                    .with_scalars(flat)
+                    .columns(std::iter::repeat_n(fields.len(), b.len()))
+                    .map_err(|e| self.err(e))?;
+                rec.send_columns(entity.clone(), index.clone(), cols)
+                    .map_err(|e| self.err(e))?;
+                self.named.insert(entity);
+            }
+        }
+        self.send_world(b)
     }
 
     fn send_world(&mut self, b: &StateBatch) -> Result<(), TelemetryError> {
@@ -180,25 +283,29 @@ impl Sink for RrdSink {
         if b.is_empty() {
             return Ok(());
         }
-        {
-            let rec = self.rec()?;
-            let index = [TimeColumn::new_duration_secs(
-                TIMELINE,
-                b.time.iter().copied(),
-            )];
-            for (s, col) in b.signals.iter().zip(&b.values) {
-                let cols = Scalars::new(col.iter().copied())
-                    .columns_of_unit_batches()
-                    .map_err(|e| self.err(e))?;
-                rec.send_columns(
-                    format!("plots/{}/{}/{}", b.run, b.unit, entity_part(&s.name)),
-                    index.clone(),
-                    cols,
-                )
-                .map_err(|e| self.err(e))?;
+        let k = (b.run.clone(), b.unit.clone());
+        if let Some(p) = self.pending.get_mut(&k) {
+            if p.signals == b.signals {
+                p.time.extend_from_slice(&b.time);
+                for (col, add) in p.values.iter_mut().zip(&b.values) {
+                    col.extend_from_slice(add);
+                }
+            } else {
+                // Another signal list for the same unit: send what is pending first.
+                let old = std::mem::replace(p, b.clone());
+                self.send(&old)?;
             }
+        } else {
+            self.pending.insert(k.clone(), b.clone());
         }
-        self.send_world(b)
+        if self
+            .pending
+            .get(&k)
+            .is_some_and(|p| p.len() >= ROWS_PER_CHUNK)
+        {
+            self.flush_unit(&k)?;
+        }
+        Ok(())
     }
 
     fn event(&mut self, e: &Event) -> Result<(), TelemetryError> {
@@ -226,18 +333,38 @@ impl Sink for RrdSink {
     }
 
     fn checkpoint(&mut self) -> Result<(), TelemetryError> {
+        self.flush_pending()?;
+        if self.live {
+            return Ok(());
+        }
         self.rec()?
             .flush_with_timeout(Duration::from_secs(5))
             .map_err(|e| self.err(e))
     }
 
     fn finish(&mut self) -> Result<PathBuf, TelemetryError> {
+        if self.rec.is_none() {
+            return Ok(self.path.clone());
+        }
+        let pending = self.flush_pending();
         let Some(rec) = self.rec.take() else {
             return Ok(self.path.clone());
         };
+        if self.live {
+            // A viewer that is not there must not hold up the end of the recording.
+            if rec.flush_with_timeout(Duration::from_secs(2)).is_err() {
+                tracing::warn!(
+                    "the Rerun viewer at {} did not take everything",
+                    self.path.display()
+                );
+            }
+            drop(rec);
+            return pending.map(|()| self.path.clone());
+        }
         let flushed = rec.flush_with_timeout(Duration::from_secs(30));
         // Dropping the stream writes the footer.
         drop(rec);
+        pending?;
         flushed.map_err(|e| self.err(e))?;
         Ok(self.path.clone())
     }

@@ -39,6 +39,61 @@ fn output_extractor(f: OutputField) -> Extractor {
     }
 }
 
+/// Every value a run-loop sample carries, in one array (straight-line code, no calls): the
+/// publisher copies the ones its signals name by [`sample_slot`].
+pub fn sample_values(s: &Sample) -> [f64; SAMPLE_SLOTS] {
+    [
+        s.outputs.x,
+        s.outputs.xd,
+        s.outputs.z,
+        s.outputs.zd,
+        s.outputs.zmp,
+        s.outputs.cp,
+        s.outputs.cmp,
+        s.outputs.theta_w,
+        s.outputs.theta_w_dot,
+        s.input.cop,
+        s.input.tau_w,
+        s.input.zdd,
+        flag(s.at_rest),
+        flag(s.fallen),
+        s.input.push,
+        f64::NAN,
+    ]
+}
+
+/// Length of [`sample_values`]; its last slot is NaN (for signals a sample does not carry).
+pub const SAMPLE_SLOTS: usize = 16;
+
+/// Slot in [`sample_values`] of a signal name of a model's variable table (the NaN slot for
+/// any other name).
+pub fn sample_slot(name: &str) -> usize {
+    let slot = model_variables(ModelKind::Elippfm)
+        .into_iter()
+        .find(|v| v.name == name)
+        .and_then(|v| match v.binding {
+            Binding::Out(f) => Some(match f {
+                OutputField::X => 0,
+                OutputField::Xd => 1,
+                OutputField::Z => 2,
+                OutputField::Zd => 3,
+                OutputField::Zmp => 4,
+                OutputField::Cp => 5,
+                OutputField::Cmp => 6,
+                OutputField::ThetaW => 7,
+                OutputField::ThetaWDot => 8,
+                OutputField::AppliedCop => 9,
+                OutputField::AppliedTau => 10,
+                OutputField::AppliedZdd => 11,
+                OutputField::Recovered => 12,
+                OutputField::Fallen => 13,
+            }),
+            Binding::In(InputField::Push) => Some(14),
+            _ => None,
+        });
+    slot.unwrap_or(SAMPLE_SLOTS - 1)
+}
+
 /// The signals a model's unit streams, with their extractors: every output of its variable
 /// table (`com.x`, ..., `applied.*`, `recovered`, `fallen`) plus the push force `input.push`.
 /// State variables are left out: the outputs already carry the physics, and a sample has no
@@ -95,6 +150,37 @@ impl EventDetector {
 mod tests {
     use super::*;
     use crate::model::{Input, Outputs};
+
+    #[test]
+    fn sample_slots_agree_with_the_extractors() {
+        let s = Sample {
+            time: 0.5,
+            outputs: Outputs {
+                x: 1.0,
+                xd: 2.0,
+                z: 3.0,
+                zd: 4.0,
+                zmp: 5.0,
+                cp: 6.0,
+                cmp: 7.0,
+                theta_w: 8.0,
+                theta_w_dot: 9.0,
+            },
+            input: Input {
+                cop: 10.0,
+                tau_w: 11.0,
+                zdd: 12.0,
+                push: 15.0,
+            },
+            at_rest: true,
+            fallen: false,
+        };
+        let all = sample_values(&s);
+        for (sig, ex) in model_signals(ModelKind::Elippfm) {
+            assert_eq!(all[sample_slot(&sig.name)], ex(&s), "{}", sig.name);
+        }
+        assert!(all[sample_slot("no.such")].is_nan());
+    }
 
     #[test]
     fn lipm_signals_come_from_the_variable_table_with_units() {

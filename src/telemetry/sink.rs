@@ -1,9 +1,11 @@
-//! Where recorded messages go: the [`Sink`] trait (MCAP, Rerun), a fan-out over several sinks,
-//! and file creation that never overwrites.
+//! Where recorded messages go: the [`Sink`] trait (MCAP, Rerun), a fan-out over several sinks
+//! that writes each file on its own thread, and file creation that never overwrites.
 
 use std::fs::{File, OpenOptions};
 use std::io::ErrorKind;
 use std::path::{Path, PathBuf};
+use std::sync::{mpsc, Arc, Mutex};
+use std::thread::JoinHandle;
 
 use super::format::{Event, RunParams, StateBatch};
 use super::TelemetryError;
@@ -22,10 +24,119 @@ pub trait Sink {
     fn finish(&mut self) -> Result<PathBuf, TelemetryError>;
 }
 
-/// Several sinks fed the same messages.
+/// Messages queued per sink thread before the sender waits (back-pressure).
+const SINK_QUEUE: usize = 16;
+
+enum Cmd {
+    Params(Arc<RunParams>),
+    State(Arc<StateBatch>),
+    Event(Arc<Event>),
+    Checkpoint,
+    Finish(mpsc::SyncSender<Result<PathBuf, TelemetryError>>),
+}
+
+/// One sink on its own thread: the files are written in parallel, and a slow file holds up
+/// the feeder only once its queue is full.
+struct Worker {
+    tx: Option<mpsc::SyncSender<Cmd>>,
+    error: Arc<Mutex<Option<TelemetryError>>>,
+    thread: Option<JoinHandle<()>>,
+    finished: bool,
+}
+
+impl Worker {
+    fn spawn(mut sink: Box<dyn Sink + Send>) -> Self {
+        let (tx, rx) = mpsc::sync_channel::<Cmd>(SINK_QUEUE);
+        let error = Arc::new(Mutex::new(None));
+        let slot = Arc::clone(&error);
+        let thread = std::thread::Builder::new()
+            .name("ipm-sink".into())
+            .spawn(move || {
+                let mut failed = false;
+                for cmd in rx {
+                    let r = match cmd {
+                        Cmd::Finish(reply) => {
+                            let _ = reply.send(sink.finish());
+                            return;
+                        }
+                        // After an error the sink refuses everything; report the first only.
+                        _ if failed => Ok(()),
+                        Cmd::Params(p) => sink.params(&p),
+                        Cmd::State(b) => sink.state(&b),
+                        Cmd::Event(e) => sink.event(&e),
+                        Cmd::Checkpoint => sink.checkpoint(),
+                    };
+                    if let Err(e) = r {
+                        failed = true;
+                        if let Ok(mut s) = slot.lock() {
+                            *s = Some(e);
+                        }
+                    }
+                }
+            })
+            .ok();
+        Self {
+            tx: Some(tx).filter(|_| thread.is_some()),
+            error,
+            thread,
+            finished: false,
+        }
+    }
+
+    fn gone() -> TelemetryError {
+        TelemetryError::Io {
+            path: PathBuf::new(),
+            source: std::io::Error::other("a recording thread ended unexpectedly"),
+        }
+    }
+
+    /// Queues `cmd`; the first error the sink reported since the last call, if any.
+    fn send(&mut self, cmd: Cmd) -> Result<(), TelemetryError> {
+        if let Some(e) = self.error.lock().ok().and_then(|mut s| s.take()) {
+            return Err(e);
+        }
+        match &self.tx {
+            Some(tx) => tx.send(cmd).map_err(|_| Self::gone()),
+            None => Err(Self::gone()),
+        }
+    }
+
+    fn finish(&mut self) -> Result<PathBuf, TelemetryError> {
+        if self.finished {
+            return Err(Self::gone());
+        }
+        self.finished = true;
+        let (reply, result) = mpsc::sync_channel(1);
+        let sent = self
+            .tx
+            .take()
+            .is_some_and(|tx| tx.send(Cmd::Finish(reply)).is_ok());
+        let r = if sent {
+            result.recv().unwrap_or_else(|_| Err(Self::gone()))
+        } else {
+            Err(Self::gone())
+        };
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        r
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        // Closing the queue ends the thread after what is queued (the file stays unfinished).
+        self.tx = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Several sinks fed the same messages, each on its own thread.
 #[derive(Default)]
 pub struct Sinks {
-    sinks: Vec<Box<dyn Sink + Send>>,
+    workers: Vec<Worker>,
 }
 
 impl Sinks {
@@ -34,24 +145,21 @@ impl Sinks {
         Self::default()
     }
 
-    /// Adds a sink.
+    /// Adds a sink (started on its own thread).
     pub fn push(&mut self, s: Box<dyn Sink + Send>) {
-        self.sinks.push(s);
+        self.workers.push(Worker::spawn(s));
     }
 
     /// Whether there is no sink.
     pub fn is_empty(&self) -> bool {
-        self.sinks.is_empty()
+        self.workers.is_empty()
     }
 
-    fn each(
-        &mut self,
-        mut f: impl FnMut(&mut (dyn Sink + Send)) -> Result<(), TelemetryError>,
-    ) -> Result<(), TelemetryError> {
+    fn each(&mut self, mut cmd: impl FnMut() -> Cmd) -> Result<(), TelemetryError> {
         // Every sink gets the message even if an earlier one fails; the first error is kept.
         let mut first = Ok(());
-        for s in &mut self.sinks {
-            if let Err(e) = f(s.as_mut()) {
+        for w in &mut self.workers {
+            if let Err(e) = w.send(cmd()) {
                 if first.is_ok() {
                     first = Err(e);
                 }
@@ -60,12 +168,17 @@ impl Sinks {
         first
     }
 
-    /// Finishes every sink; the paths written, or the first error.
+    /// A batch without copying it.
+    pub fn state_shared(&mut self, b: Arc<StateBatch>) -> Result<(), TelemetryError> {
+        self.each(|| Cmd::State(Arc::clone(&b)))
+    }
+
+    /// Finishes every sink (after what is queued); the paths written, or the first error.
     pub fn finish_all(&mut self) -> Result<Vec<PathBuf>, TelemetryError> {
         let mut paths = Vec::new();
         let mut first = None;
-        for s in &mut self.sinks {
-            match s.finish() {
+        for w in &mut self.workers {
+            match w.finish() {
                 Ok(p) => paths.push(p),
                 Err(e) => {
                     if first.is_none() {
@@ -83,16 +196,18 @@ impl Sinks {
 
 impl Sink for Sinks {
     fn params(&mut self, p: &RunParams) -> Result<(), TelemetryError> {
-        self.each(|s| s.params(p))
+        let p = Arc::new(p.clone());
+        self.each(|| Cmd::Params(Arc::clone(&p)))
     }
     fn state(&mut self, b: &StateBatch) -> Result<(), TelemetryError> {
-        self.each(|s| s.state(b))
+        self.state_shared(Arc::new(b.clone()))
     }
     fn event(&mut self, e: &Event) -> Result<(), TelemetryError> {
-        self.each(|s| s.event(e))
+        let e = Arc::new(e.clone());
+        self.each(|| Cmd::Event(Arc::clone(&e)))
     }
     fn checkpoint(&mut self) -> Result<(), TelemetryError> {
-        self.each(|s| s.checkpoint())
+        self.each(|| Cmd::Checkpoint)
     }
     fn finish(&mut self) -> Result<PathBuf, TelemetryError> {
         self.finish_all()
@@ -154,4 +269,83 @@ pub fn create_new_file(path: &Path) -> Result<(File, PathBuf), TelemetryError> {
         path: path.to_path_buf(),
         source: std::io::Error::new(ErrorKind::AlreadyExists, "10000 numbered names taken"),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fails every batch after the first `ok` ones.
+    struct Flaky {
+        ok: usize,
+        seen: Arc<Mutex<usize>>,
+    }
+
+    impl Sink for Flaky {
+        fn params(&mut self, _: &RunParams) -> Result<(), TelemetryError> {
+            Ok(())
+        }
+        fn state(&mut self, _: &StateBatch) -> Result<(), TelemetryError> {
+            let mut n = self.seen.lock().map_err(|_| Worker::gone())?;
+            *n += 1;
+            if *n > self.ok {
+                return Err(TelemetryError::Io {
+                    path: "flaky".into(),
+                    source: std::io::Error::from_raw_os_error(28),
+                });
+            }
+            Ok(())
+        }
+        fn event(&mut self, _: &Event) -> Result<(), TelemetryError> {
+            Ok(())
+        }
+        fn checkpoint(&mut self) -> Result<(), TelemetryError> {
+            Ok(())
+        }
+        fn finish(&mut self) -> Result<PathBuf, TelemetryError> {
+            Ok("flaky".into())
+        }
+    }
+
+    fn batch() -> StateBatch {
+        StateBatch {
+            run: "r".into(),
+            unit: "u".into(),
+            seq: 0,
+            signals: Vec::new(),
+            time: vec![0.0],
+            values: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_sink_threads_error_reaches_the_feeder_and_the_others_keep_writing() {
+        let (bad, good) = (Arc::new(Mutex::new(0)), Arc::new(Mutex::new(0)));
+        let mut sinks = Sinks::new();
+        sinks.push(Box::new(Flaky {
+            ok: 2,
+            seen: Arc::clone(&bad),
+        }));
+        sinks.push(Box::new(Flaky {
+            ok: usize::MAX,
+            seen: Arc::clone(&good),
+        }));
+        let mut first_error = None;
+        for _ in 0..200 {
+            if let Err(e) = sinks.state(&batch()) {
+                first_error.get_or_insert(e);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        let e = first_error.expect("the failing sink's error surfaces");
+        assert!(e.to_string().contains("flaky"), "{e}");
+        let paths = sinks.finish_all().expect("both finish");
+        assert_eq!(paths.len(), 2);
+        assert_eq!(
+            *good.lock().unwrap(),
+            200,
+            "the healthy sink saw every batch"
+        );
+        assert_eq!(*bad.lock().unwrap(), 3, "the failed sink is fed no more");
+    }
 }

@@ -9,6 +9,7 @@
 
 use std::sync::Arc;
 
+use super::telemetry::{telemetry_variables, TelemetryField};
 use super::{
     find_variable, settable, Causality, Initial, Start, StepEnd, StepReport, Unit, UnitKind,
     VarType, Variability, Variable,
@@ -37,6 +38,8 @@ pub enum Binding {
     Out(OutputField),
     /// A model state (index into the state vector).
     State(usize),
+    /// A `telemetry.*` parameter: its value is held by the FMU instance, not by the unit.
+    Telemetry(TelemetryField),
 }
 
 /// The model inputs.
@@ -454,6 +457,7 @@ pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
             depends_on: Vec::new(),
         });
     }
+    v.extend(telemetry_variables(Binding::Telemetry));
     v
 }
 
@@ -491,6 +495,9 @@ pub enum UnitError {
     /// A step before initialisation.
     #[error("the unit has not been initialised")]
     NotInitialized,
+    /// A `telemetry.*` parameter read or written on the unit itself.
+    #[error("`{0}` is a setting of the FMU instance, not of the simulation unit")]
+    InstanceSetting(&'static str),
     /// A bad initial condition.
     #[error("initial condition `{name}` = {value} is invalid: must be a finite number in [{min}, {max}]")]
     Initial {
@@ -627,7 +634,14 @@ impl ModelUnit {
     }
 
     fn find(&self, t: VarType, vr: u32) -> Result<&Variable, UnitError> {
-        find_variable(&self.variables, t, vr).ok_or(UnitError::UnknownVr { kind: t.name(), vr })
+        let var = find_variable(&self.variables, t, vr)
+            .ok_or(UnitError::UnknownVr { kind: t.name(), vr })?;
+        match var.binding {
+            Binding::Telemetry(f) => Err(UnitError::InstanceSetting(
+                super::telemetry::telemetry_name(f),
+            )),
+            _ => Ok(var),
+        }
     }
 
     /// The simulator's input: the CoP relative to the anchor.
@@ -713,7 +727,7 @@ impl ModelUnit {
                 OutputField::Recovered | OutputField::Fallen => 0.0,
             },
             Binding::State(i) => sim.map_or(0.0, |s| s.state[i]),
-            Binding::Strategy | Binding::StopOnFall => 0.0,
+            Binding::Strategy | Binding::StopOnFall | Binding::Telemetry(_) => 0.0,
         })
     }
 

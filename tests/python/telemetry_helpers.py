@@ -5,13 +5,16 @@ Also meant for the FMU telemetry test (an fmpy-hosted FMU publishing to `zenoh_l
 Everything stays on 127.0.0.1; every process started here is stopped by PID.
 """
 
+import array
 import contextlib
 import json
 import os
 import pathlib
 import signal
 import socket
+import struct
 import subprocess
+import sys
 import threading
 import time
 
@@ -77,7 +80,7 @@ def zenoh_listener(port, key="ipm/**"):
     lock = threading.Lock()
 
     def on_sample(s):
-        msg = json.loads(bytes(s.payload.to_bytes()))
+        msg = decode_payload(s.payload.to_bytes())
         with lock:
             got.append((str(s.key_expr), msg))
 
@@ -121,9 +124,61 @@ def run_ipm(args, timeout=300):
     return r
 
 
-def mcap_messages(path, seeking=True):
-    """[(topic, json, log_time, publish_time)] of an MCAP file; seeking=False reads a file
-    without summary (cut short by a crash)."""
+def decode_payload(payload):
+    """An ipm-telemetry message (format version 2) as a dict, with the standard library only.
+
+    State batches are binary: b"IPMS", u16 version, u16 0, u32 header length H, H bytes of
+    JSON header, zero padding to a multiple of 8, then (1 + signals) * samples little-endian
+    doubles (the times, then each signal's column). They decode to the header plus "time"
+    and "values" (one list per signal). Events and parameters are JSON objects."""
+    payload = bytes(payload)
+    if payload[:4] != b"IPMS":
+        return json.loads(payload)
+    version, _, hlen = struct.unpack_from("<HHI", payload, 4)
+    head = json.loads(payload[12:12 + hlen])
+    assert head["version"] == version
+    start = (12 + hlen + 7) // 8 * 8
+    cols = array.array("d")
+    cols.frombytes(payload[start:])
+    if sys.byteorder == "big":
+        cols.byteswap()
+    n = head["samples"]
+    assert len(cols) == n * (1 + len(head["signals"])), "length matches the header"
+    head["time"] = list(cols[:n])
+    head["values"] = [list(cols[(i + 1) * n:(i + 2) * n]) for i in range(len(head["signals"]))]
+    return head
+
+
+def encode_state(run, unit, seq, signals, times, values):
+    """A binary state batch (format version 2), e.g. to publish from Python."""
+    header = json.dumps({"format": "ipm-telemetry", "version": 2, "type": "state", "run": run, "unit": unit,
+                         "seq": seq, "signals": signals, "samples": len(times)}).encode()
+    out = bytearray(b"IPMS" + struct.pack("<HHI", 2, 0, len(header)) + header)
+    out += b"\0" * (-len(out) % 8)
+    for col in [times, *values]:
+        out += struct.pack(f"<{len(col)}d", *col)
+    return bytes(out)
+
+
+def decode_flat_protobuf(data):
+    """The doubles of a flat protobuf message (field 1 = time, then the group's fields)."""
+    out, at = [], 0
+    while at < len(data):
+        key, shift = 0, 0
+        while True:
+            b = data[at]
+            at += 1
+            key |= (b & 0x7F) << shift
+            shift += 7
+            if b < 0x80:
+                break
+        assert key & 7 == 1 and key >> 3 == len(out) + 1, f"field {key >> 3} wire type {key & 7}"
+        out.append(struct.unpack_from("<d", data, at)[0])
+        at += 8
+    return out
+
+
+def _iter_mcap(path, seeking):
     from mcap.reader import NonSeekingReader, make_reader
 
     with open(path, "rb") as f:
@@ -131,14 +186,61 @@ def mcap_messages(path, seeking=True):
             it = make_reader(f).iter_messages()
         else:
             it = NonSeekingReader(f, validate_crcs=False).iter_messages(log_time_order=False)
-        out = []
         try:
-            for _schema, channel, message in it:
-                out.append((channel.topic, json.loads(message.data), message.log_time, message.publish_time))
+            yield from it
         except Exception:  # a truncated tail ends the scan; what came before counts
             if seeking:
                 raise
-        return out
+
+
+def _decode_mcap_message(schema, channel, data):
+    if channel.message_encoding == "protobuf" and schema.name == "foxglove.Log":
+        from mcap_protobuf.decoder import DecoderFactory
+
+        log = DecoderFactory().decoder_for("protobuf", schema)(data)
+        return {"time": log.timestamp.seconds + log.timestamp.nanos * 1e-9, "level": log.level,
+                "message": log.message, "name": log.name}
+    if channel.message_encoding == "protobuf":
+        names = json.loads(channel.metadata["signals"])
+        values = decode_flat_protobuf(data)
+        assert len(values) == len(names) + 1, channel.topic
+        return {"time": values[0], **dict(zip(names, values[1:]))}
+    return json.loads(data)
+
+
+def mcap_messages(path, seeking=True):
+    """[(topic, message, log_time, publish_time)] of an MCAP file; protobuf state messages
+    become {"time": t, "<signal>": v, ...} with the signal names of their channel; seeking=False
+    reads a file without summary (cut short by a crash)."""
+    return [(channel.topic, _decode_mcap_message(schema, channel, message.data), message.log_time, message.publish_time)
+            for schema, channel, message in _iter_mcap(path, seeking)]
+
+
+def mcap_samples(path, seeking=True):
+    """{(run, unit): [sample, ...]} of an MCAP file written by ipm: each unit's samples in
+    order, each a dict {"time": t, "com.x": ..., "zmp": ..., ...} with the signal names of the
+    variable tables. A unit has one protobuf channel per signal group,
+    `ipm/<run>/<unit>/state/<group>` (metadata `run`, `unit`, `signals`: the names of the
+    fields after `time`); the k-th messages of its group channels make its k-th sample."""
+    groups = {}  # (run, unit) -> {topic: [partial sample, ...]}
+    for schema, channel, message in _iter_mcap(path, seeking):
+        if channel.message_encoding != "protobuf" or "/state/" not in channel.topic:
+            continue
+        key = (channel.metadata["run"], channel.metadata["unit"])
+        row = _decode_mcap_message(schema, channel, message.data)
+        assert message.log_time == message.publish_time, channel.topic
+        groups.setdefault(key, {}).setdefault(channel.topic, []).append(row)
+    out = {}
+    for key, channels in groups.items():
+        lengths = {len(rows) for rows in channels.values()}
+        assert len(lengths) == 1, f"{key}: group channels of different lengths {lengths}"
+        merged = [{} for _ in range(lengths.pop())]
+        for rows in channels.values():
+            for m, row in zip(merged, rows):
+                assert m.get("time", row["time"]) == row["time"], "one time per sample"
+                m.update(row)
+        out[key] = merged
+    return out
 
 
 def mcap_metadata(path):

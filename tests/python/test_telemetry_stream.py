@@ -6,6 +6,7 @@ messages. Skipped (with the reason) when the ipm binary lacks the `telemetry` fe
 
 import csv
 import json
+import math
 import signal
 import time
 
@@ -45,22 +46,24 @@ def rust_float_text(v):
 
 
 def test_mcap_holds_one_sample_per_step_equal_to_the_study(recorded):
+    samples = th.mcap_samples(recorded / "s.mcap")
     msgs = th.mcap_messages(recorded / "s.mcap")
     rows = runs_csv(recorded / "study")
     assert len(rows) == 2
     for row in rows:
         unit = f"lipm_ankle_x{rust_float_text(float(row['x0_m']))}_v{rust_float_text(float(row['xdot0_mps']))}"
-        states = [m for m in msgs if m[0] == f"ipm/direct/{unit}/state"]
+        states = samples[("direct", unit)]
         end = float(row["time_s"])
         assert len(states) == round(end / DT) + 1, unit
-        times = [m[1]["time"] for m in states]
+        times = [m["time"] for m in states]
         assert times[0] == 0.0 and times[-1] == pytest.approx(end, abs=1e-12)
         assert all(b > a for a, b in zip(times, times[1:]))
-        assert all(m[2] == m[3] == round(m[1]["time"] * 1e9) for m in states), "log_time = publish_time = sim time"
-        first = states[0][1]
-        assert first["com"]["x"] == float(row["x0_m"])
-        assert first["com"]["xd"] == float(row["xdot0_mps"])
-        last = states[-1][1]
+        com = [m for m in msgs if m[0] == f"ipm/direct/{unit}/state/com"]
+        assert all(m[2] == m[3] == round(m[1]["time"] * 1e9) for m in com), "log_time = publish_time = sim time"
+        first = states[0]
+        assert first["com.x"] == float(row["x0_m"])
+        assert first["com.xd"] == float(row["xdot0_mps"])
+        last = states[-1]
         events = [m[1] for m in msgs if m[0] == f"ipm/direct/{unit}/event"]
         if row["recovered"] == "true":
             assert last["recovered"] == 1
@@ -69,21 +72,45 @@ def test_mcap_holds_one_sample_per_step_equal_to_the_study(recorded):
             assert last["fallen"] == 1
             assert any(e["kind"] == "fallen" for e in events)
         # The last sample's input is never applied (the run ends there): the study's peak covers the rest.
-        peak = max((abs(m[1]["applied"]["cop"]) for m in states[:-1]), default=0.0)
+        peak = max((abs(m["applied.cop"]) for m in states[:-1]), default=0.0)
         assert peak == pytest.approx(float(row["peak_cop_m"]), abs=1e-12)
 
 
-def test_mcap_has_schemas_and_parameter_metadata(recorded):
+def test_mcap_channels_are_per_group_with_protobuf_schemas_and_parameter_metadata(recorded):
     from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
 
     with open(recorded / "s.mcap", "rb") as f:
         summary = make_reader(f).get_summary()
-    encodings = {s.encoding for s in summary.schemas.values()}
-    assert encodings == {"jsonschema"}
-    schema = next(s for s in summary.schemas.values() if s.name.startswith("ipm.state"))
-    props = json.loads(schema.data)["properties"]
-    assert props["com"]["properties"]["x"]["description"] == "unit: m"
-    assert {c.message_encoding for c in summary.channels.values()} == {"json"}
+    assert {(s.name, s.encoding) for s in summary.schemas.values()} >= {("ipm.Com", "protobuf"),
+                                                                         ("ipm.event", "jsonschema")}
+    unit = "lipm_ankle_x0_v0.1"
+    topics = sorted(c.topic for c in summary.channels.values() if c.topic.startswith(f"ipm/direct/{unit}/"))
+    assert topics == [f"ipm/direct/{unit}/{t}" for t in
+                      ("event", "log", "state/applied", "state/com", "state/input", "state/main")]
+    com = next(c for c in summary.channels.values() if c.topic == f"ipm/direct/{unit}/state/com")
+    assert json.loads(com.metadata["signals"]) == ["com.x", "com.xd", "com.z", "com.zd"]
+    assert json.loads(com.metadata["units"])["com.xd"] == "m/s"
+    # The protobuf runtime itself reads our FileDescriptorSet and decodes every message to the
+    # same numbers as the plain decoder.
+    plain = th.mcap_samples(recorded / "s.mcap")[("direct", unit)]
+    with open(recorded / "s.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()], validate_crcs=True)
+        decoded = [m for _s, _c, _m, m in reader.iter_decoded_messages(topics=[com.topic])]
+    assert [d.DESCRIPTOR.full_name for d in decoded[:1]] == ["ipm.Com"]
+    assert [(d.time, d.x, d.xd, d.z, d.zd) for d in decoded] == [
+        (p["time"], p["com.x"], p["com.xd"], p["com.z"], p["com.zd"]) for p in plain]
+    # Events also as Foxglove's well-known foxglove.Log, for its Log panel.
+    log_topics = [c.topic for c in summary.channels.values() if c.topic.endswith("/log")]
+    with open(recorded / "s.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        logs = [(s.name, m.log_time, d) for s, _c, m, d in reader.iter_decoded_messages(topics=log_topics)]
+    assert len(logs) == 2 and {name for name, _, _ in logs} == {"foxglove.Log"}
+    by_text = {d.message: (t, d) for _, t, d in logs}
+    t, fallen = by_text["fallen"]
+    assert fallen.level == 3 and fallen.name == "lipm_ankle_x0_v0.5"  # WARNING
+    t, recovered = by_text["recovered"]
+    assert recovered.level == 2 and recovered.timestamp.seconds * 10**9 + recovered.timestamp.nanos == t
     meta = th.mcap_metadata(recorded / "s.mcap")
     names = [m[0] for m in meta]
     assert names[0] == "ipm" and names.count("params") == 2
@@ -97,11 +124,13 @@ def test_rerun_loads_the_rrd_with_plots_world_and_events(recorded):
     store = RrdReader(str(recorded / "s.rrd")).stream().collect()
     df = store.reader(index="sim_time", contents="/plots/**").to_pandas()
     cols = " ".join(map(str, df.columns))
-    assert "/plots/direct/lipm_ankle_x0_v0.1/com/x" in cols
-    assert "/plots/direct/lipm_ankle_x0_v0.5/cp" in cols
-    n = df["/plots/direct/lipm_ankle_x0_v0.1/com/x:Scalars:scalars"].notna().sum()
+    assert "/plots/direct/lipm_ankle_x0_v0.1/com" in cols
+    assert "/plots/direct/lipm_ankle_x0_v0.5/main" in cols
+    com = df["/plots/direct/lipm_ankle_x0_v0.1/com:Scalars:scalars"].dropna()
     rows = runs_csv(recorded / "study")
-    assert n == round(float(rows[0]["time_s"]) / DT) + 1
+    assert len(com) == round(float(rows[0]["time_s"]) / DT) + 1
+    # One row holds the group's signals in order: com.x, com.xd, com.z, com.zd.
+    assert list(com.iloc[0])[:2] == [float(rows[0]["x0_m"]), float(rows[0]["xdot0_mps"])]
     world = store.reader(index="sim_time", contents="/world/**").to_pandas()
     wcols = " ".join(map(str, world.columns))
     for e in ("leg", "com", "ground"):
@@ -123,7 +152,7 @@ def test_zenoh_subscriber_decodes_the_ipm_publisher(tmp_path):
         states = [m for k, m in msgs if k == f"ipm/pub/{unit}/state"]
         assert states, f"nothing for {unit}: {sorted({k for k, _ in msgs})}"
         for m in states:
-            assert (m["format"], m["version"], m["type"]) == ("ipm-telemetry", 1, "state")
+            assert (m["format"], m["version"], m["type"]) == ("ipm-telemetry", 2, "state")
         names = [s["name"] for s in states[0]["signals"]]
         assert "com.x" in names and "recovered" in names
         assert sorted(m["seq"] for m in states) == list(range(len(states)))
@@ -138,7 +167,8 @@ def test_zenoh_subscriber_decodes_the_ipm_publisher(tmp_path):
 def test_recorder_sigkill_then_recover(tmp_path):
     port = th.free_port()
     out = tmp_path / "killed.mcap"
-    rec = th.start(["record", "ipm/**", "--mcap", out, "--listen", f"tcp/127.0.0.1:{port}"])
+    rrd = tmp_path / "killed.rrd"
+    rec = th.start(["record", "ipm/**", "--mcap", out, "--rrd", rrd, "--listen", f"tcp/127.0.0.1:{port}"])
     try:
         assert th.wait_for_port(port), "recorder did not listen"
         th.run_ipm(["study", *GRID, "--out", tmp_path / "study", "--run", "kill",
@@ -147,13 +177,20 @@ def test_recorder_sigkill_then_recover(tmp_path):
     finally:
         th.stop(rec, signal.SIGKILL)
     expected = sum(round(float(r["time_s"]) / DT) + 1 for r in runs_csv(tmp_path / "study"))
-    salvaged = th.mcap_messages(out, seeking=False)
-    assert len([m for m in salvaged if m[0].endswith("/state")]) == expected
+    salvaged = th.mcap_samples(out, seeking=False)
+    assert sum(map(len, salvaged.values())) == expected
     r = th.run_ipm(["record", "--recover", out, "-o", tmp_path / "fixed.mcap"])
     assert "recover:" in r.stdout
-    fixed = th.mcap_messages(tmp_path / "fixed.mcap")  # a complete file: the seeking reader works
-    assert len([m for m in fixed if m[0].endswith("/state")]) == expected
+    fixed = th.mcap_samples(tmp_path / "fixed.mcap")  # a complete file: the seeking reader works
+    assert sum(map(len, fixed.values())) == expected
     assert any(name == "params" for name, _ in th.mcap_metadata(tmp_path / "fixed.mcap"))
+    # The .rrd has no footer after SIGKILL, yet every checkpointed row reads back.
+    from rerun.experimental import RrdReader
+
+    df = RrdReader(str(rrd)).stream().collect().reader(index="sim_time", contents="/plots/**").to_pandas()
+    com = [c for c in df.columns if str(c).endswith("/com:Scalars:scalars")]
+    assert len(com) == 2
+    assert sum(int(df[c].notna().sum()) for c in com) == expected
 
 
 def test_restart_writes_a_new_file_and_never_overwrites(tmp_path):
@@ -175,8 +212,8 @@ def test_malformed_and_foreign_messages_are_counted_and_skipped_and_sigterm_fini
     rec = th.start(["record", "ipm/**", "--mcap", out, "--listen", f"tcp/127.0.0.1:{port}"])
     try:
         assert th.wait_for_port(port)
-        good = {"format": "ipm-telemetry", "version": 1, "type": "state", "run": "py", "unit": "u", "seq": 0,
-                "signals": [{"name": "com.x", "unit": "m"}], "time": [0.0, 0.001], "values": [[0.5, None]]}
+        # A binary batch made in Python: NaN travels as it is.
+        good = th.encode_state("py", "u", 0, [{"name": "com.x", "unit": "m"}], [0.0, 0.001], [[0.5, math.nan]])
         session = zenoh.open(th.zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
         try:
             pubs = {k: session.declare_publisher(k, congestion_control=zenoh.CongestionControl.BLOCK)
@@ -186,9 +223,9 @@ def test_malformed_and_foreign_messages_are_counted_and_skipped_and_sigterm_fini
                 time.sleep(0.05)
             pubs["ipm/py/u/state"].put(b"\x00 not json")
             pubs["ipm/py/u/state"].put(json.dumps({"format": "other"}))
-            pubs["ipm/py/u/event"].put(json.dumps(good))  # a state batch on the event key
-            pubs["ipm/py/u/other"].put(json.dumps(good))  # outside the key space
-            pubs["ipm/py/u/state"].put(json.dumps(good))
+            pubs["ipm/py/u/event"].put(good)  # a state batch on the event key
+            pubs["ipm/py/u/other"].put(good)  # outside the key space
+            pubs["ipm/py/u/state"].put(good)
             time.sleep(1.0)
         finally:
             session.close()
@@ -196,6 +233,46 @@ def test_malformed_and_foreign_messages_are_counted_and_skipped_and_sigterm_fini
         code, stdout, stderr = th.stop(rec, signal.SIGTERM)
     assert code == 0, stderr
     assert "skipped 3 malformed and 1 foreign" in stdout, stdout
-    msgs = th.mcap_messages(out)  # SIGTERM finished the file: summary present
-    states = [m for m in msgs if m[0] == "ipm/py/u/state"]
-    assert [m[1]["com"]["x"] for m in states] == [0.5, None]
+    states = th.mcap_samples(out)[("py", "u")]  # SIGTERM finished the file: summary present
+    assert states[0] == {"time": 0.0, "com.x": 0.5}
+    assert states[1]["time"] == 0.001 and math.isnan(states[1]["com.x"])
+
+
+def test_record_streams_to_a_live_rerun_viewer(tmp_path):
+    """`ipm record --rerun-connect URL` feeds a running viewer: here a headless `rerun` gRPC
+    server on 127.0.0.1 that saves what it receives."""
+    import pathlib
+    import subprocess
+
+    from rerun.experimental import RrdReader
+
+    import rerun_cli
+
+    viewer_port, zenoh_port = th.free_port(), th.free_port()
+    saved = tmp_path / "viewer.rrd"
+    # The binary itself (the `rerun` script would run it as a child we could not stop by PID);
+    # it ends on SIGINT.
+    rerun_exe = pathlib.Path(rerun_cli.__file__).parent / "rerun"
+    # SIGINT back to its default in the child: a shell running us in the background ignores it.
+    viewer = subprocess.Popen([str(rerun_exe), "--bind", "127.0.0.1", "--port", str(viewer_port), "--save", str(saved)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        assert th.wait_for_port(viewer_port), "the rerun server did not listen"
+        rec = th.start(["record", "ipm/**", "--rerun-connect", f"rerun+http://127.0.0.1:{viewer_port}/proxy",
+                        "--listen", f"tcp/127.0.0.1:{zenoh_port}"])
+        try:
+            assert th.wait_for_port(zenoh_port), "recorder did not listen"
+            th.run_ipm(["study", *GRID, "--out", tmp_path / "study", "--run", "live",
+                        "--publish", "--connect", f"tcp/127.0.0.1:{zenoh_port}", "--wait-subscriber", "10"])
+            time.sleep(1.0)
+        finally:
+            code, stdout, stderr = th.stop(rec, signal.SIGTERM)
+        assert code == 0, stderr
+        time.sleep(1.0)
+    finally:
+        th.stop(viewer, signal.SIGINT)
+    df = RrdReader(str(saved)).stream().collect().reader(index="sim_time", contents="/plots/**").to_pandas()
+    for row in runs_csv(tmp_path / "study"):
+        col = f"/plots/live/{unit_of(row)}/com:Scalars:scalars"
+        assert int(df[col].notna().sum()) == round(float(row["time_s"]) / DT) + 1, col

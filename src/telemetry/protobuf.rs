@@ -1,0 +1,352 @@
+//! Protobuf encoding of recorded samples, written by hand: every message is a flat list of
+//! `double` fields, so both the schema (a `FileDescriptorSet`) and the messages are a few
+//! tags and bytes; no code generator or protobuf runtime is needed.
+//!
+//! One message type per signal group: field 1 is `time` (simulation time, s), fields 2.. the
+//! group's signals in order. Names become protobuf identifiers (`[A-Za-z0-9_]`, made unique);
+//! the channel metadata keeps the original signal names. Every field is written, zeros too,
+//! so a decoder sees the exact value of each sample.
+
+/// Protobuf wire type of a 64-bit fixed-size field (`double`).
+const WIRE_I64: u64 = 1;
+/// Wire type of a length-delimited field.
+const WIRE_LEN: u64 = 2;
+/// Wire type of a varint field.
+const WIRE_VARINT: u64 = 0;
+
+fn varint(out: &mut Vec<u8>, mut v: u64) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
+fn key(out: &mut Vec<u8>, field: u64, wire: u64) {
+    varint(out, (field << 3) | wire);
+}
+
+fn len_field(out: &mut Vec<u8>, field: u64, bytes: &[u8]) {
+    key(out, field, WIRE_LEN);
+    varint(out, bytes.len() as u64);
+    out.extend_from_slice(bytes);
+}
+
+fn varint_field(out: &mut Vec<u8>, field: u64, v: u64) {
+    key(out, field, WIRE_VARINT);
+    varint(out, v);
+}
+
+/// `name` as a protobuf identifier: other characters become `_`, a leading digit gets `_`.
+pub fn identifier(name: &str) -> String {
+    let mut s: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit()) {
+        s.insert(0, '_');
+    }
+    s
+}
+
+/// A flat message type of doubles: `time` then `fields`, with their encoded tags.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlatMessage {
+    /// Fully qualified name, `ipm.<Name>`.
+    pub full_name: String,
+    /// Field names (protobuf identifiers, unique, `time` first).
+    pub fields: Vec<String>,
+    /// The encoded key of each field.
+    tags: Vec<Vec<u8>>,
+}
+
+impl FlatMessage {
+    /// A message type named `ipm.<name>` with a `time` field and `fields` (sanitised and made
+    /// unique).
+    pub fn new(name: &str, fields: &[&str]) -> Self {
+        let mut names = vec!["time".to_string()];
+        for f in fields {
+            let base = identifier(f);
+            let mut candidate = base.clone();
+            let mut n = 2;
+            while names.contains(&candidate) {
+                candidate = format!("{base}_{n}");
+                n += 1;
+            }
+            names.push(candidate);
+        }
+        let tags = (1..=names.len() as u64)
+            .map(|field| {
+                let mut t = Vec::new();
+                key(&mut t, field, WIRE_I64);
+                t
+            })
+            .collect();
+        Self {
+            full_name: format!("ipm.{}", identifier(name)),
+            fields: names,
+            tags,
+        }
+    }
+
+    /// The schema: a serialised `google.protobuf.FileDescriptorSet` with one proto3 file
+    /// (package `ipm`) holding this message.
+    pub fn descriptor_set(&self) -> Vec<u8> {
+        let short = self.full_name.trim_start_matches("ipm.");
+        let mut message = Vec::new();
+        len_field(&mut message, 1, short.as_bytes()); // DescriptorProto.name
+        for (i, f) in self.fields.iter().enumerate() {
+            let mut field = Vec::new();
+            len_field(&mut field, 1, f.as_bytes()); // FieldDescriptorProto.name
+            varint_field(&mut field, 3, i as u64 + 1); // number
+            varint_field(&mut field, 4, 1); // label: LABEL_OPTIONAL
+            varint_field(&mut field, 5, 1); // type: TYPE_DOUBLE
+            len_field(&mut message, 2, &field); // DescriptorProto.field
+        }
+        let mut file = Vec::new();
+        len_field(&mut file, 1, format!("ipm/{short}.proto").as_bytes()); // name
+        len_field(&mut file, 2, b"ipm"); // package
+        len_field(&mut file, 4, &message); // message_type
+        len_field(&mut file, 12, b"proto3"); // syntax
+        let mut set = Vec::new();
+        len_field(&mut set, 1, &file); // FileDescriptorSet.file
+        set
+    }
+
+    /// The `.proto` text of the message (for documentation and for people).
+    pub fn proto_text(&self) -> String {
+        let short = self.full_name.trim_start_matches("ipm.");
+        let mut s = format!("syntax = \"proto3\";\npackage ipm;\nmessage {short} {{\n");
+        for (i, f) in self.fields.iter().enumerate() {
+            s.push_str(&format!("  double {f} = {};\n", i + 1));
+        }
+        s.push_str("}\n");
+        s
+    }
+
+    /// Encodes one message: `values` are the fields in order, `time` first.
+    pub fn encode(&self, out: &mut Vec<u8>, values: impl IntoIterator<Item = f64>) {
+        out.clear();
+        for (tag, v) in self.tags.iter().zip(values) {
+            out.extend_from_slice(tag);
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+}
+
+/// Severity of a [`foxglove_log`] record (values of `foxglove.Log.Level`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogLevel {
+    /// `INFO` (2).
+    Info = 2,
+    /// `WARNING` (3).
+    Warning = 3,
+}
+
+fn field_descriptor(name: &str, number: u64, kind: u64, type_name: Option<&str>) -> Vec<u8> {
+    let mut f = Vec::new();
+    len_field(&mut f, 1, name.as_bytes());
+    varint_field(&mut f, 3, number);
+    varint_field(&mut f, 4, 1); // LABEL_OPTIONAL
+    varint_field(&mut f, 5, kind);
+    if let Some(t) = type_name {
+        len_field(&mut f, 6, t.as_bytes());
+    }
+    f
+}
+
+/// The schema of Foxglove's well-known `foxglove.Log` message (Foxglove's Log panel shows
+/// such channels): a `FileDescriptorSet` of `google/protobuf/timestamp.proto` and
+/// `foxglove/Log.proto`, written from the published field layout.
+pub fn foxglove_log_descriptor() -> Vec<u8> {
+    const INT64: u64 = 3;
+    const INT32: u64 = 5;
+    const FIXED32: u64 = 7;
+    const STRING: u64 = 9;
+    const MESSAGE: u64 = 11;
+    const ENUM: u64 = 14;
+    let mut ts = Vec::new();
+    len_field(&mut ts, 1, b"Timestamp");
+    len_field(&mut ts, 2, &field_descriptor("seconds", 1, INT64, None));
+    len_field(&mut ts, 2, &field_descriptor("nanos", 2, INT32, None));
+    let mut ts_file = Vec::new();
+    len_field(&mut ts_file, 1, b"google/protobuf/timestamp.proto");
+    len_field(&mut ts_file, 2, b"google.protobuf");
+    len_field(&mut ts_file, 4, &ts);
+    len_field(&mut ts_file, 12, b"proto3");
+
+    let mut level = Vec::new();
+    len_field(&mut level, 1, b"Level");
+    for (i, name) in ["UNKNOWN", "DEBUG", "INFO", "WARNING", "ERROR", "FATAL"]
+        .iter()
+        .enumerate()
+    {
+        let mut v = Vec::new();
+        len_field(&mut v, 1, name.as_bytes());
+        varint_field(&mut v, 2, i as u64);
+        len_field(&mut level, 2, &v);
+    }
+    let mut log = Vec::new();
+    len_field(&mut log, 1, b"Log");
+    let fields = [
+        ("timestamp", MESSAGE, Some(".google.protobuf.Timestamp")),
+        ("level", ENUM, Some(".foxglove.Log.Level")),
+        ("message", STRING, None),
+        ("name", STRING, None),
+        ("file", STRING, None),
+        ("line", FIXED32, None),
+    ];
+    for (i, (name, kind, type_name)) in fields.iter().enumerate() {
+        len_field(
+            &mut log,
+            2,
+            &field_descriptor(name, i as u64 + 1, *kind, *type_name),
+        );
+    }
+    len_field(&mut log, 4, &level); // DescriptorProto.enum_type
+    let mut log_file = Vec::new();
+    len_field(&mut log_file, 1, b"foxglove/Log.proto");
+    len_field(&mut log_file, 2, b"foxglove");
+    len_field(&mut log_file, 3, b"google/protobuf/timestamp.proto"); // dependency
+    len_field(&mut log_file, 4, &log);
+    len_field(&mut log_file, 12, b"proto3");
+
+    let mut set = Vec::new();
+    len_field(&mut set, 1, &ts_file);
+    len_field(&mut set, 1, &log_file);
+    set
+}
+
+/// Encodes a `foxglove.Log` record at simulation time `time` (s; clamped at 0).
+pub fn foxglove_log(out: &mut Vec<u8>, time: f64, level: LogLevel, message: &str, name: &str) {
+    out.clear();
+    let t = if time.is_finite() && time > 0.0 {
+        time
+    } else {
+        0.0
+    };
+    let ns = (t * 1e9).round() as u64;
+    let mut ts = Vec::new();
+    varint_field(&mut ts, 1, ns / 1_000_000_000);
+    varint_field(&mut ts, 2, ns % 1_000_000_000);
+    len_field(out, 1, &ts);
+    varint_field(out, 2, level as u64);
+    len_field(out, 3, message.as_bytes());
+    len_field(out, 4, name.as_bytes());
+}
+
+/// Decodes a flat message of doubles (what [`FlatMessage::encode`] writes): the values in
+/// field order, `time` first. Other wire types, field numbers out of order or a cut-short
+/// message are errors naming the byte offset.
+pub fn decode_flat(bytes: &[u8]) -> Result<Vec<f64>, String> {
+    let mut out = Vec::new();
+    let mut at = 0;
+    while at < bytes.len() {
+        let mut k = 0u64;
+        let mut shift = 0;
+        loop {
+            let byte = *bytes
+                .get(at)
+                .ok_or_else(|| format!("field key cut short at byte {at}"))?;
+            at += 1;
+            k |= u64::from(byte & 0x7f) << shift;
+            shift += 7;
+            if byte < 0x80 || shift > 63 {
+                break;
+            }
+        }
+        let (field, wire) = (k >> 3, k & 7);
+        if wire != WIRE_I64 || field != out.len() as u64 + 1 {
+            return Err(format!(
+                "byte {at}: field {field} of wire type {wire}, expected double field {}",
+                out.len() + 1
+            ));
+        }
+        let v = bytes
+            .get(at..at + 8)
+            .ok_or_else(|| format!("double cut short at byte {at}"))?;
+        out.push(f64::from_le_bytes([
+            v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7],
+        ]));
+        at += 8;
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Reads (field number, wire type, payload) triples of a flat message.
+    fn fields(mut b: &[u8]) -> Vec<(u64, u64, Vec<u8>)> {
+        let mut out = Vec::new();
+        while !b.is_empty() {
+            let mut k = 0u64;
+            let mut shift = 0;
+            loop {
+                let byte = b[0];
+                b = &b[1..];
+                k |= u64::from(byte & 0x7f) << shift;
+                shift += 7;
+                if byte < 0x80 {
+                    break;
+                }
+            }
+            let (field, wire) = (k >> 3, k & 7);
+            let n = match wire {
+                WIRE_I64 => 8,
+                WIRE_LEN => {
+                    let n = b[0] as usize;
+                    b = &b[1..];
+                    n
+                }
+                _ => {
+                    let n = b.iter().position(|x| *x < 0x80).unwrap() + 1;
+                    n
+                }
+            };
+            out.push((field, wire, b[..n].to_vec()));
+            b = &b[n..];
+        }
+        out
+    }
+
+    #[test]
+    fn messages_are_tagged_doubles_in_field_order() {
+        let m = FlatMessage::new("com", &["x", "x", "1d", "a.b"]);
+        assert_eq!(m.fields, ["time", "x", "x_2", "_1d", "a_b"]);
+        let mut out = Vec::new();
+        m.encode(&mut out, [0.5, -1.0, 0.0, f64::NAN, 2.0]);
+        let f = fields(&out);
+        assert_eq!(f.len(), 5);
+        assert_eq!((f[0].0, f[0].1), (1, WIRE_I64));
+        assert_eq!(f[1].2, (-1.0f64).to_le_bytes());
+        assert!(f64::from_le_bytes(f[3].2.clone().try_into().unwrap()).is_nan());
+        assert_eq!(f[4].0, 5);
+        let back = decode_flat(&out).unwrap();
+        assert_eq!(back[..3], [0.5, -1.0, 0.0]);
+        assert!(back[3].is_nan() && back[4] == 2.0);
+        assert!(decode_flat(&out[..out.len() - 1]).is_err());
+        assert!(
+            decode_flat(&[0x08, 1]).is_err(),
+            "a varint field is not ours"
+        );
+    }
+
+    #[test]
+    fn descriptor_names_the_file_package_message_and_fields() {
+        let m = FlatMessage::new("Com", &["x", "xd"]);
+        let set = m.descriptor_set();
+        let file = &fields(&set)[0];
+        assert_eq!(file.0, 1);
+        // The file's length fits one byte here, so the payload read above is the whole file.
+        let parts = fields(&file.2);
+        assert_eq!(parts[0].2, b"ipm/Com.proto");
+        assert_eq!(parts[1].2, b"ipm");
+        assert_eq!(parts[3].2, b"proto3");
+        let msg = fields(&parts[2].2);
+        assert_eq!(msg[0].2, b"Com");
+        assert_eq!(msg.len(), 4, "name + time + x + xd");
+        assert!(m.proto_text().contains("double xd = 3;"));
+    }
+}
