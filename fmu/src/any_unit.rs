@@ -81,6 +81,15 @@ impl AnyUnit {
             .collect())
     }
 
+    /// The value reference of the output `name` of type `t`, if the unit has one.
+    pub fn output_vr(&self, name: &str, t: VarType) -> Option<u32> {
+        each!(self, u => u
+            .variables()
+            .iter()
+            .find(|v| v.name == name && v.var_type() == t && v.causality == Causality::Output)
+            .map(|v| v.vr))
+    }
+
     /// Every parameter the unit holds, by name, with its current value (the `telemetry.*`
     /// settings are the instance's and are not among them).
     pub fn parameter_values(&self) -> ParamMap {

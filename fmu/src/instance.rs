@@ -368,6 +368,7 @@ impl Instance {
         if self.get_real(vrs, values).is_ok() {
             stream.push(self.run.time);
         }
+        stream.watch(self.run.time, &self.run.unit);
         self.stream = Some(stream);
     }
 

@@ -16,6 +16,7 @@ use ipm::telemetry::{
     EventKind, Publisher, PublisherConfig, PublisherStats, Signal, TelemetryError, ZenohOptions,
 };
 use ipm::unit::telemetry::TelemetrySettings;
+use ipm::unit::VarType;
 use serde_json::{Map, Value};
 
 use crate::any_unit::AnyUnit;
@@ -32,6 +33,12 @@ pub struct Stream {
     values: Vec<f64>,
     /// `ipm/<run>/<unit>`, for messages.
     prefix: String,
+    /// The unit's `strategy` output (String) and its last value: changes are
+    /// `strategy_switch` events.
+    strategy: Option<(u32, String)>,
+    /// The unit's `steps.done` output (Integer) and its last value: increases are
+    /// `step_placed` events.
+    steps: Option<(u32, i32)>,
 }
 
 /// Why a stream did not open.
@@ -90,8 +97,19 @@ impl Stream {
                 }
                 other => OpenError::Unavailable(other.to_string()),
             })?;
+        // Engines report their recovery strategy and footsteps as outputs; their changes are
+        // the events a recording wants (the first value is the baseline, not an event).
+        let strategy = unit.output_vr("strategy", VarType::String).map(|vr| {
+            let now = unit.get_string(vr).map(str::to_string).unwrap_or_default();
+            (vr, now)
+        });
+        let steps = unit
+            .output_vr("steps.done", VarType::Integer)
+            .map(|vr| (vr, unit.get_integer(vr).unwrap_or(0)));
         Ok(Stream {
             publisher,
+            strategy,
+            steps,
             values: vec![0.0; vrs.len()],
             vrs,
             prefix: format!("ipm/{}/{unit_name}", settings.run),
@@ -106,6 +124,31 @@ impl Stream {
     /// Pushes the sample in the buffer at `time` (never blocks).
     pub fn push(&mut self, time: f64) {
         self.publisher.push(time, &self.values);
+    }
+
+    /// Sends `step_placed` and `strategy_switch` events for what changed in `unit` since the
+    /// last call (never blocks; units without those outputs send none).
+    pub fn watch(&mut self, time: f64, unit: &AnyUnit) {
+        if let Some((vr, last)) = &mut self.steps {
+            if let Ok(n) = unit.get_integer(*vr) {
+                if n > *last {
+                    let detail = format!("{n} steps done");
+                    *last = n;
+                    self.publisher.event(time, EventKind::StepPlaced, &detail);
+                } else {
+                    // A rollback may lower the count: follow it without an event.
+                    *last = n;
+                }
+            }
+        }
+        if let Some((vr, last)) = &mut self.strategy {
+            if let Ok(now) = unit.get_string(*vr) {
+                if now != last.as_str() {
+                    *last = now.to_string();
+                    self.publisher.event(time, EventKind::StrategySwitch, now);
+                }
+            }
+        }
     }
 
     /// Sends an event (never blocks).
@@ -399,5 +442,87 @@ mod tests {
         let e = i.set_boolean(&[TELEMETRY_VR], &[1]).expect_err("fixed").0;
         assert!(e.contains("telemetry.enabled") && e.contains("after initialisation"));
         assert!(i.set_string(&[TELEMETRY_VR + 1], &["r2"]).is_err());
+    }
+}
+
+#[cfg(test)]
+mod engine_events {
+    use std::sync::{Arc, Mutex};
+    use std::time::{Duration, Instant};
+
+    use ipm::engine::unit::engine_variables;
+    use ipm::telemetry::format::{decode, Message};
+    use ipm::telemetry::{EventKind, Role, TelemetrySession, ZenohOptions};
+    use ipm::unit::telemetry::TELEMETRY_VR;
+    use ipm::unit::UnitKind;
+    use zenoh::Wait;
+
+    use crate::instance::tests::instance;
+    use crate::instance::Status;
+
+    #[test]
+    fn a_walking_engine_streams_a_step_placed_event_per_footstep() {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .expect("a loopback port")
+            .port();
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        let session = TelemetrySession::open(&ZenohOptions::listen_on(&endpoint), Role::Recorder)
+            .expect("a listening session");
+        let got: Arc<Mutex<Vec<(EventKind, String)>>> = Arc::default();
+        let sink = Arc::clone(&got);
+        let _sub = session
+            .zenoh()
+            .declare_subscriber("ipm/ev/**")
+            .callback(move |s| {
+                if let Ok(Message::Event(e)) = decode(&s.payload().to_bytes()) {
+                    sink.lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .push((e.kind, e.detail));
+                }
+            })
+            .wait()
+            .expect("a subscriber");
+        let mut i = instance(UnitKind::WalkingEngine, "walker");
+        assert_eq!(i.set_boolean(&[TELEMETRY_VR], &[1]), Ok(Status::Ok));
+        assert_eq!(
+            i.set_string(&[TELEMETRY_VR, TELEMETRY_VR + 1], &[&endpoint, "ev"]),
+            Ok(Status::Ok)
+        );
+        assert_eq!(i.setup_experiment(None, 0.0, None), Ok(Status::Ok));
+        assert_eq!(i.enter_initialization_mode(), Ok(Status::Ok));
+        assert_eq!(i.exit_initialization_mode(), Ok(Status::Ok));
+        for k in 0..3000 {
+            assert_eq!(i.do_step(k as f64 * 1e-3, 1e-3), Ok(Status::Ok));
+        }
+        let steps_vr = engine_variables()
+            .into_iter()
+            .find(|v| v.name == "steps.done")
+            .map(|v| v.vr)
+            .expect("the engine counts its steps");
+        let mut steps = [0];
+        assert_eq!(i.get_integer(&[steps_vr], &mut steps), Ok(Status::Ok));
+        i.stop_telemetry("test");
+        assert!(
+            steps[0] >= 2,
+            "the default command walks: {} steps",
+            steps[0]
+        );
+        let end = Instant::now() + Duration::from_secs(10);
+        let placed = loop {
+            let placed: Vec<String> = got
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .iter()
+                .filter(|(k, _)| *k == EventKind::StepPlaced)
+                .map(|(_, d)| d.clone())
+                .collect();
+            if placed.len() >= steps[0] as usize || Instant::now() > end {
+                break placed;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let expected: Vec<String> = (1..=steps[0]).map(|n| format!("{n} steps done")).collect();
+        assert_eq!(placed, expected);
     }
 }
