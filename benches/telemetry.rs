@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use ipm::model::{BalanceModel, Input, ModelKind};
+use ipm::model::{Input, ModelKind};
 use ipm::params::Params;
 use ipm::run::{Control, Observer, Sample, Simulator};
 use ipm::strategy::StrategySet;
@@ -104,10 +104,7 @@ fn end_to_end(n: u64, rrd: bool) -> (f64, u64) {
     pc.wait_for_subscriber = Duration::from_secs(10);
     pc.queue_len = 4096;
     pc.close_timeout = Duration::from_secs(120);
-    let signals: Vec<_> = model_signals(ModelKind::Lipm)
-        .into_iter()
-        .map(|(s, _)| s)
-        .collect();
+    let signals = model_signals(ModelKind::Lipm);
     let table = sample_table(signals.len());
     let mut p = Publisher::open(pc, signals, serde_json::json!({})).expect("publisher");
     let start = Instant::now();
@@ -145,10 +142,7 @@ fn sink_only(n: u64, which: &str) -> f64 {
         "mcap" => Box::new(McapSink::create(&dir.path().join("s.mcap")).expect("mcap")),
         _ => Box::new(RrdSink::create(&dir.path().join("s.rrd"), "bench").expect("rrd")),
     };
-    let signals: Vec<_> = model_signals(ModelKind::Lipm)
-        .into_iter()
-        .map(|(s, _)| s)
-        .collect();
+    let signals = model_signals(ModelKind::Lipm);
     let batch_len = 1000;
     let table = sample_table(signals.len());
     let start = Instant::now();
@@ -200,14 +194,7 @@ fn sim_loop(steps: u64, obs: &mut dyn Observer, pace: bool) -> f64 {
             push,
             ..Input::default()
         });
-        let input = sim.input_now();
-        obs.on_sample(&Sample {
-            time: sim.time(),
-            outputs: sim.model.outputs(&sim.state, &input),
-            input,
-            at_rest: sim.monitor.at_rest,
-            fallen: sim.monitor.fallen(),
-        });
+        obs.on_sample(&sim.sample());
         sim.advance(p.dt);
         if pace {
             busy += t0.elapsed();
@@ -259,10 +246,7 @@ fn with_publisher(steps: u64, pace: bool, files: bool) -> (f64, f64, u64, u64) {
     let mut pc = PublisherConfig::new("slow", "elippfm");
     pc.zenoh = ZenohOptions::connect_to(ep);
     pc.wait_for_subscriber = Duration::from_secs(10);
-    let signals = model_signals(ModelKind::Elippfm)
-        .into_iter()
-        .map(|(s, _)| s)
-        .collect();
+    let signals = model_signals(ModelKind::Elippfm);
     let mut p = Publisher::open(pc, signals, serde_json::json!({})).expect("publisher");
     let with = sim_loop(steps, &mut p, pace);
     let stats = p.close();
@@ -297,10 +281,7 @@ impl Observer for BufferOnly {
 }
 
 fn slowdown(steps: u64, paced_steps: u64) {
-    let signals = model_signals(ModelKind::Elippfm)
-        .into_iter()
-        .map(|(s, _)| s)
-        .collect();
+    let signals = model_signals(ModelKind::Elippfm);
     let base = sim_loop(steps, &mut Discard, false);
     let mut buffer = BufferOnly(ipm::telemetry::rows::RowBuffer::new(
         "b", "u", signals, 1000,

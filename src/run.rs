@@ -226,6 +226,18 @@ impl Simulator {
         self.input_and_memory().0
     }
 
+    /// The current sample: time, outputs, the input that applies now and the monitor's flags.
+    pub fn sample(&self) -> Sample {
+        let input = self.input_now();
+        Sample {
+            time: self.time(),
+            outputs: self.model.outputs(&self.state, &input),
+            input,
+            at_rest: self.monitor.at_rest,
+            fallen: self.monitor.fallen(),
+        }
+    }
+
     fn input_and_memory(&self) -> (Input, balance::Memory) {
         let p = &self.params;
         let mut memory = self.memory;
@@ -460,14 +472,7 @@ pub fn run_case(
     let mut sim = Simulator::new(kind, *params, Control::Strategy(set), x0, xd0, 0.0)?;
     let max_steps = (params.horizon / params.dt).ceil() as u64;
     for _ in 0..=max_steps {
-        let input = sim.input_now();
-        observer.on_sample(&Sample {
-            time: sim.time(),
-            outputs: sim.model.outputs(&sim.state, &input),
-            input,
-            at_rest: sim.monitor.at_rest,
-            fallen: sim.monitor.fallen(),
-        });
+        observer.on_sample(&sim.sample());
         if !matches!(sim.monitor.outcome, Outcome::Running) {
             break;
         }

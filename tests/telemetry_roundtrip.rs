@@ -19,8 +19,10 @@ use ipm::telemetry::recover::recover_mcap;
 use ipm::telemetry::rrd_sink::RrdSink;
 use ipm::telemetry::sink::{Sink, Sinks};
 use ipm::telemetry::{
-    format, model_signals, Publisher, PublisherConfig, Recorder, StateBatch, ZenohOptions,
+    format, model_signals, Publisher, PublisherConfig, Recorder, Role, StateBatch,
+    TelemetrySession, ZenohOptions,
 };
+use zenoh::Wait;
 
 struct Collect(Vec<Sample>);
 impl Observer for Collect {
@@ -136,10 +138,7 @@ fn every_published_sample_reaches_mcap_with_the_simulations_values() {
     pc.zenoh = ZenohOptions::connect_to(endpoint);
     pc.batch_len = 100;
     pc.wait_for_subscriber = Duration::from_secs(10);
-    let signals = model_signals(ModelKind::Lipm)
-        .into_iter()
-        .map(|(s, _)| s)
-        .collect();
+    let signals = model_signals(ModelKind::Lipm);
     let mut p = Publisher::open(
         pc,
         signals,
@@ -152,6 +151,8 @@ fn every_published_sample_reaches_mcap_with_the_simulations_values() {
     assert_eq!(stats.samples, n);
     assert_eq!(stats.samples_sent, n, "{stats:?}");
     assert_eq!(stats.samples_dropped, 0);
+    assert_eq!(stats.events_dropped, 0, "{stats:?}");
+    assert!(stats.events_sent >= 1, "{stats:?}");
 
     let (rstats, files) = handle.join().expect("recorder thread").expect("recording");
     assert_eq!(rstats.samples, n);
@@ -191,6 +192,66 @@ fn every_published_sample_reaches_mcap_with_the_simulations_values() {
         events.iter().any(|e| e.1["kind"] == "recovered"),
         "{events:?}"
     );
+}
+
+/// The order a subscriber sees: a unit's events arrive before the batch holding the sample at
+/// their time, so a recorder that stops at the last sample (`--samples N`) has them all.
+#[test]
+fn events_arrive_before_the_sample_at_their_time() {
+    let expected = reference();
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let session = TelemetrySession::open(&ZenohOptions::listen_on(&endpoint), Role::Recorder)
+        .expect("a listening session");
+    // ("state", last time in the batch) or ("event", its time), in arrival order.
+    let seen: Arc<Mutex<Vec<(&'static str, f64)>>> = Arc::default();
+    let sink = Arc::clone(&seen);
+    let _sub = session
+        .zenoh()
+        .declare_subscriber("ipm/order/**")
+        .callback(move |s| {
+            let got = match format::decode(&s.payload().to_bytes()) {
+                Ok(format::Message::State(b)) => b.time.last().map(|t| ("state", *t)),
+                Ok(format::Message::Event(e)) => Some(("event", e.time)),
+                _ => None,
+            };
+            if let Some(g) = got {
+                seen.lock().unwrap_or_else(|e| e.into_inner()).push(g);
+            }
+        })
+        .wait()
+        .expect("a subscriber");
+    let mut pc = PublisherConfig::new("order", "lipm");
+    pc.zenoh = ZenohOptions::connect_to(endpoint);
+    pc.batch_len = 100;
+    pc.wait_for_subscriber = Duration::from_secs(10);
+    let mut p = Publisher::open(pc, model_signals(ModelKind::Lipm), serde_json::json!({}))
+        .expect("publisher starts");
+    run_case(ModelKind::Lipm, &Params::default(), ANKLE, 0.0, 0.1, &mut p).expect("runs");
+    let stats = p.close();
+    assert_eq!(stats.samples_sent, expected.len() as u64, "{stats:?}");
+    let last = expected.last().expect("samples").time;
+    let end = std::time::Instant::now() + Duration::from_secs(10);
+    let got = loop {
+        let g = sink.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        let complete = g.contains(&("state", last)) && g.iter().any(|m| m.0 == "event");
+        if complete || std::time::Instant::now() > end {
+            break g;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let events: Vec<usize> = (0..got.len()).filter(|&i| got[i].0 == "event").collect();
+    assert!(!events.is_empty(), "a recovered event: {got:?}");
+    for i in events {
+        let t = got[i].1;
+        let holder = got
+            .iter()
+            .position(|m| m.0 == "state" && m.1 >= t)
+            .expect("a batch holds the sample at the event's time");
+        assert!(
+            i < holder,
+            "event at {t} s arrived after its sample: {got:?}"
+        );
+    }
 }
 
 fn batch(seq: u64, n: usize) -> StateBatch {

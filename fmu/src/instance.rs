@@ -364,11 +364,12 @@ impl Instance {
         let Some(mut stream) = self.stream.take() else {
             return;
         };
+        // Events first, as the Publisher does: the stream holds them before their sample.
+        stream.watch(self.run.time, &self.run.unit);
         let (vrs, values) = stream.buffers();
         if self.get_real(vrs, values).is_ok() {
             stream.push(self.run.time);
         }
-        stream.watch(self.run.time, &self.run.unit);
         self.stream = Some(stream);
     }
 

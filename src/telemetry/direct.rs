@@ -92,7 +92,7 @@ impl<'a> DirectRecorder<'a> {
 impl Observer for DirectRecorder<'_> {
     fn on_sample(&mut self, s: &Sample) {
         self.samples += 1;
-        self.rows.push_sample(s);
+        // Events before their sample, in the order the Publisher streams them.
         let kinds: Vec<_> = self.detector.detect(s).collect();
         for kind in kinds {
             self.flush();
@@ -109,6 +109,7 @@ impl Observer for DirectRecorder<'_> {
                 self.error = self.sink.event(&e).err();
             }
         }
+        self.rows.push_sample(s);
         if self.rows.is_full() {
             self.flush();
         }
@@ -209,10 +210,7 @@ pub fn record_study(
 ) -> Result<u64, TelemetryError> {
     let mut total = 0;
     for run in chosen_runs(res, selection) {
-        let signals = model_signals(run.model)
-            .into_iter()
-            .map(|(s, _)| s)
-            .collect();
+        let signals = model_signals(run.model);
         let mut rec = DirectRecorder::new(
             sink,
             run_id,
@@ -242,10 +240,7 @@ pub fn publish_study(
         ..Default::default()
     };
     for run in chosen_runs(res, selection) {
-        let signals = model_signals(run.model)
-            .into_iter()
-            .map(|(s, _)| s)
-            .collect();
+        let signals = model_signals(run.model);
         let mut cfg = template.clone();
         cfg.unit = run.unit.clone();
         let mut p = Publisher::with_session(session, cfg, signals, run_params(&run, &res.params))?;

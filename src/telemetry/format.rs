@@ -54,6 +54,27 @@ impl Signal {
     }
 }
 
+/// Group of the signals without a dot (`cp`, `zmp`, `recovered`).
+pub const MAIN_GROUP: &str = "main";
+
+/// One signal group: its name and its (field, column) pairs.
+pub type SignalGroup<'a> = (&'a str, Vec<(&'a str, usize)>);
+
+/// Signals grouped by [`Signal::split`], in order of first appearance; the signals without a
+/// group form [`MAIN_GROUP`]. MCAP channels and Rerun entities both follow it.
+pub fn signal_groups(signals: &[Signal]) -> Vec<SignalGroup<'_>> {
+    let mut out: Vec<SignalGroup<'_>> = Vec::new();
+    for (i, s) in signals.iter().enumerate() {
+        let (g, field) = s.split();
+        let g = g.unwrap_or(MAIN_GROUP);
+        match out.iter_mut().find(|(name, _)| *name == g) {
+            Some((_, fields)) => fields.push((field, i)),
+            None => out.push((g, vec![(field, i)])),
+        }
+    }
+    out
+}
+
 /// N samples of one unit, in columns.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateBatch {
@@ -406,6 +427,22 @@ pub fn decode(bytes: &[u8]) -> Result<Message, FormatError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn signals_group_by_their_prefix_in_order_of_first_appearance() {
+        let sig: Vec<Signal> = ["com.x", "cp", "applied.cop", "com.xd", "fallen"]
+            .iter()
+            .map(|n| Signal::new(*n, ""))
+            .collect();
+        assert_eq!(
+            signal_groups(&sig),
+            vec![
+                ("com", vec![("x", 0), ("xd", 3)]),
+                (MAIN_GROUP, vec![("cp", 1), ("fallen", 4)]),
+                ("applied", vec![("cop", 2)]),
+            ]
+        );
+    }
 
     fn batch() -> StateBatch {
         StateBatch {

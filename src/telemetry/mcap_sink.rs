@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{json, Value};
 
-use super::format::{Event, EventKind, RunParams, Signal, StateBatch};
+use super::format::{signal_groups, Event, EventKind, RunParams, Signal, StateBatch};
 use super::keys::{key, Stream};
 use super::mcap_writer::McapWriter;
 use super::protobuf::{foxglove_log, foxglove_log_descriptor, FlatMessage, LogLevel};
@@ -34,26 +34,6 @@ const CHUNK_SIZE: usize = 1 << 20;
 /// for 5 % more bytes; -7 another 1.1x faster for 17 % more. Compression is most of what a
 /// recording costs, so the fast levels pay.
 const ZSTD_LEVEL: i32 = -3;
-
-/// A group name (`None`: a top-level signal) and its fields with their column numbers.
-type Group<'a> = (Option<&'a str>, Vec<(&'a str, usize)>);
-
-/// Group of the signals without a dot.
-pub const MAIN_GROUP: &str = "main";
-
-/// Signals grouped by their prefix, in order of first appearance; the signals without a
-/// prefix form one group, [`MAIN_GROUP`].
-fn groups(signals: &[Signal]) -> Vec<Group<'_>> {
-    let mut out: Vec<Group<'_>> = Vec::new();
-    for (i, s) in signals.iter().enumerate() {
-        let (g, field) = s.split();
-        match out.iter_mut().find(|(name, _)| *name == g) {
-            Some((_, fields)) => fields.push((field, i)),
-            None => out.push((g, vec![(field, i)])),
-        }
-    }
-    out
-}
 
 fn quoted(s: &str) -> String {
     serde_json::to_string(s).unwrap_or_else(|_| "\"?\"".into())
@@ -188,8 +168,7 @@ impl<W: Write> McapSink<W> {
     /// Adds the group channels of a signal list of a unit.
     fn add_state_channels(&mut self, b: &StateBatch) -> Result<Vec<GroupChannel>, TelemetryError> {
         let mut out = Vec::new();
-        for (group, fields) in groups(&b.signals) {
-            let group = group.unwrap_or(MAIN_GROUP);
+        for (group, fields) in signal_groups(&b.signals) {
             let names: Vec<&str> = fields.iter().map(|(f, _)| *f).collect();
             let message = FlatMessage::new(&message_name(group), &names);
             let signals: Vec<&str> = fields

@@ -367,14 +367,16 @@ fn wait_for_match(p: &zenoh::pubsub::Publisher<'_>, limit: Duration) -> bool {
 }
 
 impl Observer for Publisher {
-    /// Buffers the sample and sends the events it implies (push start/end, recovered, fallen).
+    /// Sends the events the sample implies (push start/end, recovered, fallen), then buffers
+    /// it. Events go first so that a recorder holding a unit's last sample has every event
+    /// up to it (Zenoh keeps one session's order at one priority).
     fn on_sample(&mut self, sample: &Sample) {
-        self.note_sample();
-        self.rows.push_sample(sample);
         let events: Vec<EventKind> = self.detector.detect(sample).collect();
         for kind in events {
             self.event(sample.time, kind, "");
         }
+        self.note_sample();
+        self.rows.push_sample(sample);
         self.maybe_send();
     }
 }

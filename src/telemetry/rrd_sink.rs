@@ -22,7 +22,7 @@ use re_sdk_types::archetypes::{
 };
 use re_sdk_types::components::{Color, LineStrip3D, TextLogLevel};
 
-use super::format::{Event, EventKind, RunParams, StateBatch};
+use super::format::{signal_groups, Event, EventKind, RunParams, StateBatch};
 use super::sink::{create_new_file, Sink};
 use super::TelemetryError;
 
@@ -52,20 +52,6 @@ pub struct RrdSink {
 
 /// Where a live Rerun viewer listens by default (`rerun` started on this machine).
 pub const DEFAULT_VIEWER_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
-
-/// Signal columns by group, in order of first appearance: (group, [(field, column)]).
-fn plot_groups(b: &StateBatch) -> Vec<(&str, Vec<(&str, usize)>)> {
-    let mut out: Vec<(&str, Vec<(&str, usize)>)> = Vec::new();
-    for (i, s) in b.signals.iter().enumerate() {
-        let (g, field) = s.split();
-        let g = g.unwrap_or(super::mcap_sink::MAIN_GROUP);
-        match out.iter_mut().find(|(name, _)| *name == g) {
-            Some((_, fields)) => fields.push((field, i)),
-            None => out.push((g, vec![(field, i)])),
-        }
-    }
-    out
-}
 
 impl RrdSink {
     /// Creates the file at `path`, or at a numbered free name if it exists (never overwrites).
@@ -161,7 +147,7 @@ impl RrdSink {
                 TIMELINE,
                 b.time.iter().copied(),
             )];
-            for (group, fields) in plot_groups(b) {
+            for (group, fields) in signal_groups(&b.signals) {
                 let entity = format!("plots/{}/{}/{group}", b.run, b.unit);
                 if !self.named.contains(&entity) {
                     let names: Vec<&str> = fields.iter().map(|(f, _)| *f).collect();

@@ -8,34 +8,11 @@ use crate::unit::{model_variables, Binding, InputField, OutputField};
 
 use super::format::{EventKind, Signal};
 
-/// Reads one signal's value out of a sample.
-pub type Extractor = fn(&Sample) -> f64;
-
 fn flag(b: bool) -> f64 {
     if b {
         1.0
     } else {
         0.0
-    }
-}
-
-/// The value of an output field in a sample (the applied input for `applied.*`).
-fn output_extractor(f: OutputField) -> Extractor {
-    match f {
-        OutputField::X => |s| s.outputs.x,
-        OutputField::Xd => |s| s.outputs.xd,
-        OutputField::Z => |s| s.outputs.z,
-        OutputField::Zd => |s| s.outputs.zd,
-        OutputField::Zmp => |s| s.outputs.zmp,
-        OutputField::Cp => |s| s.outputs.cp,
-        OutputField::Cmp => |s| s.outputs.cmp,
-        OutputField::ThetaW => |s| s.outputs.theta_w,
-        OutputField::ThetaWDot => |s| s.outputs.theta_w_dot,
-        OutputField::AppliedCop => |s| s.input.cop,
-        OutputField::AppliedTau => |s| s.input.tau_w,
-        OutputField::AppliedZdd => |s| s.input.zdd,
-        OutputField::Recovered => |s| flag(s.at_rest),
-        OutputField::Fallen => |s| flag(s.fallen),
     }
 }
 
@@ -94,21 +71,15 @@ pub fn sample_slot(name: &str) -> usize {
     slot.unwrap_or(SAMPLE_SLOTS - 1)
 }
 
-/// The signals a model's unit streams, with their extractors: every output of its variable
-/// table (`com.x`, ..., `applied.*`, `recovered`, `fallen`) plus the push force `input.push`.
-/// State variables are left out: the outputs already carry the physics, and a sample has no
-/// raw state.
-pub fn model_signals(kind: ModelKind) -> Vec<(Signal, Extractor)> {
+/// The signals a model's unit streams: every output of its variable table (`com.x`, ...,
+/// `applied.*`, `recovered`, `fallen`) plus the push force `input.push`; their values come from
+/// [`sample_values`] by [`sample_slot`]. State variables are left out: the outputs already
+/// carry the physics, and a sample has no raw state.
+pub fn model_signals(kind: ModelKind) -> Vec<Signal> {
     model_variables(kind)
         .into_iter()
-        .filter_map(|v| {
-            let ex: Extractor = match v.binding {
-                Binding::Out(f) => output_extractor(f),
-                Binding::In(InputField::Push) => |s| s.input.push,
-                _ => return None,
-            };
-            Some((Signal::new(v.name, v.unit), ex))
-        })
+        .filter(|v| matches!(v.binding, Binding::Out(_) | Binding::In(InputField::Push)))
+        .map(|v| Signal::new(v.name, v.unit))
         .collect()
 }
 
@@ -152,7 +123,7 @@ mod tests {
     use crate::model::{Input, Outputs};
 
     #[test]
-    fn sample_slots_agree_with_the_extractors() {
+    fn every_signal_reads_its_own_field_of_a_sample() {
         let s = Sample {
             time: 0.5,
             outputs: Outputs {
@@ -175,9 +146,35 @@ mod tests {
             at_rest: true,
             fallen: false,
         };
+        let expected = [
+            ("com.x", 1.0),
+            ("com.xd", 2.0),
+            ("com.z", 3.0),
+            ("com.zd", 4.0),
+            ("zmp", 5.0),
+            ("cp", 6.0),
+            ("cmp", 7.0),
+            ("flywheel.theta", 8.0),
+            ("flywheel.theta_d", 9.0),
+            ("applied.cop", 10.0),
+            ("applied.tau_w", 11.0),
+            ("applied.zdd", 12.0),
+            ("recovered", 1.0),
+            ("fallen", 0.0),
+            ("input.push", 15.0),
+        ];
+        let names: Vec<String> = model_signals(ModelKind::Elippfm)
+            .into_iter()
+            .map(|sig| sig.name)
+            .collect();
+        let mut want: Vec<&str> = expected.iter().map(|(n, _)| *n).collect();
+        let mut have: Vec<&str> = names.iter().map(String::as_str).collect();
+        want.sort_unstable();
+        have.sort_unstable();
+        assert_eq!(have, want, "ELIPPFM streams every output and the push");
         let all = sample_values(&s);
-        for (sig, ex) in model_signals(ModelKind::Elippfm) {
-            assert_eq!(all[sample_slot(&sig.name)], ex(&s), "{}", sig.name);
+        for (name, value) in expected {
+            assert_eq!(all[sample_slot(name)], value, "{name}");
         }
         assert!(all[sample_slot("no.such")].is_nan());
     }
@@ -185,11 +182,11 @@ mod tests {
     #[test]
     fn lipm_signals_come_from_the_variable_table_with_units() {
         let sig = model_signals(ModelKind::Lipm);
-        let names: Vec<&str> = sig.iter().map(|(s, _)| s.name.as_str()).collect();
+        let names: Vec<&str> = sig.iter().map(|s| s.name.as_str()).collect();
         assert!(names.contains(&"com.x") && names.contains(&"input.push"));
         assert!(!names.contains(&"flywheel.theta"), "LIPM has no flywheel");
-        let x = sig.iter().find(|(s, _)| s.name == "com.x").unwrap();
-        assert_eq!(x.0.unit, "m");
+        let x = sig.iter().find(|s| s.name == "com.x").unwrap();
+        assert_eq!(x.unit, "m");
         assert_eq!(unit_of("applied.tau_w"), "N.m");
     }
 
