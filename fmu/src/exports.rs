@@ -1,6 +1,6 @@
 //! The 34 functions of the FMI 2.0 common and Co-Simulation API, exported under their exact C
 //! names. Each one only converts C arguments (NULL checks, lengths, `fmi2Boolean` to `bool`)
-//! and hands over to [`Instance`] through [`with_instance`], which checks the state machine and
+//! and hands over to the instance through `with_instance`, which checks the state machine and
 //! catches panics. Functions the FMUs do not support still exist and return `fmi2Error` with a
 //! message, so every importer can bind the full set.
 

@@ -154,10 +154,10 @@ pub struct StudyTelemetryArgs {
     /// Which runs to record or publish.
     #[arg(long, value_enum, default_value_t = RunsArg::Edges)]
     pub record_runs: RunsArg,
-    /// Publish the chosen runs over Zenoh (ipm/<run>/<unit>/...).
+    /// Publish the chosen runs over Zenoh (`ipm/<run>/<unit>/...`).
     #[arg(long)]
     pub publish: bool,
-    /// Run id in keys and files (default: study-<unix time>).
+    /// Run id in keys and files (default: `study-<unix time>`).
     #[arg(long, value_name = "ID")]
     pub run: Option<String>,
     /// With --publish: wait up to this long (s) for a subscriber before each unit.
@@ -240,7 +240,7 @@ pub struct CosimTelemetryArgs {
     /// Record every communication point into this Rerun .rrd file.
     #[arg(long, value_name = "FILE")]
     pub record_rrd: Option<PathBuf>,
-    /// Run id in keys and files (default: cosim-<unix time>).
+    /// Run id in keys and files (default: `cosim-<unix time>`).
     #[arg(long = "run", value_name = "ID")]
     pub run: Option<String>,
     /// Stream live while running: every FMU with ipm's telemetry parameters publishes each

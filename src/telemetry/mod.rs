@@ -2,18 +2,21 @@
 //! recorder and the files): run-loop samples streamed over Zenoh and recorded to MCAP
 //! and Rerun files.
 //!
-//! - [`format`]: the versioned JSON wire format (state batches, events, run parameters).
+//! - [`format`](mod@format): the versioned wire format (binary state batches; events and run parameters in JSON).
 //! - [`keys`]: the key space `ipm/<run>/<unit>/{state,event,params}`.
 //! - [`session`]: Zenoh sessions with loopback-only, scouting-off defaults.
 //! - [`publisher`]: [`Publisher`], an [`crate::run::Observer`] that never blocks or fails the
 //!   simulation.
 //! - [`recorder`]: subscribes and writes [`sink::Sink`]s until stopped; [`mcap_sink`] and
-//!   [`rrd_sink`] are the files; [`recover`] salvages an MCAP cut short by a crash.
+//!   [`rrd_sink`] are the files ([`blueprint`]: the Rerun viewer's layout of them); [`recover`]
+//!   salvages an MCAP cut short by a crash.
 //! - [`direct`]: recording without Zenoh (the study's chosen runs, a co-simulation's results).
 //!
 //! This module owns everything that knows Zenoh, MCAP or Rerun; the run loop stays unaware.
 //! The format and the set-up are described for users in `docs/telemetry.md`.
 
+#[cfg(feature = "telemetry")]
+pub mod blueprint;
 #[cfg(feature = "telemetry")]
 pub mod cli;
 #[cfg(feature = "telemetry")]

@@ -10,11 +10,15 @@
 //! `com.z`, `/world/<run>/<unit>/leg` (line strip ankle -> COM), `/world/<run>/<unit>/com`
 //! (point) and `/world/<run>/<unit>/ground` (CoP and capture point on the ground, z = 0),
 //! thinned to one pose per 10 ms of simulation time. Frame: x forward, z up, y = 0 (sagittal).
+//!
+//! The file (or viewer) also gets the layout of [`super::blueprint`], a tab per unit, sent
+//! again at a checkpoint or at the end whenever units were added since.
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use re_sdk::blueprint::BlueprintActivation;
 use re_sdk::log::TimeColumn;
 use re_sdk::{RecordingStream, RecordingStreamBuilder};
 use re_sdk_types::archetypes::{
@@ -22,6 +26,7 @@ use re_sdk_types::archetypes::{
 };
 use re_sdk_types::components::{Color, LineStrip3D, TextLogLevel};
 
+use super::blueprint::{recording_layout, UnitView, MAX_UNIT_TABS};
 use super::format::{signal_groups, Event, EventKind, RunParams, StateBatch};
 use super::sink::{create_new_file, Sink};
 use super::TelemetryError;
@@ -48,6 +53,10 @@ pub struct RrdSink {
     pending: HashMap<(String, String), StateBatch>,
     /// Streaming to a viewer (no file): checkpoints do not wait for the network.
     live: bool,
+    /// The units seen, in order of first appearance: the layout's tabs.
+    units: Vec<UnitView>,
+    /// How many of `units` the last layout sent covers.
+    laid_out: usize,
 }
 
 /// Where a live Rerun viewer listens by default (`rerun` started on this machine).
@@ -74,6 +83,8 @@ impl RrdSink {
             named: HashSet::new(),
             pending: HashMap::new(),
             live: false,
+            units: Vec::new(),
+            laid_out: 0,
         })
     }
 
@@ -95,6 +106,8 @@ impl RrdSink {
             named: HashSet::new(),
             pending: HashMap::new(),
             live: true,
+            units: Vec::new(),
+            laid_out: 0,
         })
     }
 
@@ -114,6 +127,39 @@ impl RrdSink {
             path: self.path.clone(),
             message: message.to_string(),
         }
+    }
+
+    /// Notes a unit's first batch for the layout.
+    fn note_unit(&mut self, b: &StateBatch) {
+        if self
+            .units
+            .iter()
+            .any(|u| u.run == b.run && u.unit == b.unit)
+        {
+            return;
+        }
+        let has = |name: &str| b.signals.iter().any(|s| s.name == name);
+        self.units.push(UnitView {
+            run: b.run.clone(),
+            unit: b.unit.clone(),
+            groups: signal_groups(&b.signals)
+                .into_iter()
+                .map(|(g, _)| g.to_string())
+                .collect(),
+            world: has("com.x") && has("com.z"),
+        });
+    }
+
+    /// Sends the layout if units were added since the last one (the viewer shows the last).
+    fn send_layout(&mut self) -> Result<(), TelemetryError> {
+        let before = std::mem::replace(&mut self.laid_out, self.units.len());
+        if self.units.len() == before || before > MAX_UNIT_TABS {
+            // Nothing new, or Rerun's automatic layout is already active.
+            return Ok(());
+        }
+        recording_layout(&self.units)
+            .send(self.rec()?, BlueprintActivation::default())
+            .map_err(|e| self.err(format!("sending the viewer layout: {e}")))
     }
 
     /// Sends one unit's pending rows.
@@ -269,6 +315,7 @@ impl Sink for RrdSink {
         if b.is_empty() {
             return Ok(());
         }
+        self.note_unit(b);
         let k = (b.run.clone(), b.unit.clone());
         if let Some(p) = self.pending.get_mut(&k) {
             if p.signals == b.signals {
@@ -319,6 +366,7 @@ impl Sink for RrdSink {
     }
 
     fn checkpoint(&mut self) -> Result<(), TelemetryError> {
+        self.send_layout()?;
         self.flush_pending()?;
         if self.live {
             return Ok(());
@@ -332,7 +380,7 @@ impl Sink for RrdSink {
         if self.rec.is_none() {
             return Ok(self.path.clone());
         }
-        let pending = self.flush_pending();
+        let pending = self.send_layout().and(self.flush_pending());
         let Some(rec) = self.rec.take() else {
             return Ok(self.path.clone());
         };

@@ -12,6 +12,7 @@ import pathlib
 import subprocess
 
 from fmu_support import REPO, instantiate, slave
+from telemetry_helpers import ipm_binary
 
 EXAMPLE = REPO / "examples" / "cosim" / "walking_lippfm.txt"
 
@@ -52,12 +53,14 @@ def system_file(fmu_dir, tmp_path):
 
 
 def run_ipm_cosim(system, out):
-    cargo = os.environ.get("CARGO", "cargo")
-    subprocess.run(
-        [cargo, "run", "--release", "-q", "--bin", "ipm", "--", "cosim", str(system), "--out", str(out)],
-        cwd=REPO,
-        check=True,
-    )
+    # The binary `cargo test --workspace --release` built; `cargo run --bin ipm` would rebuild
+    # the dependencies with another feature set (minutes on a fresh clone).
+    exe = ipm_binary()
+    if exe.exists():
+        cmd = [str(exe)]
+    else:
+        cmd = [os.environ.get("CARGO", "cargo"), "run", "--release", "-q", "--bin", "ipm", "--"]
+    subprocess.run([*cmd, "cosim", str(system), "--out", str(out)], cwd=REPO, check=True)
     with open(out) as f:
         rows = list(csv.reader(f))
     return rows[0], [[float(v) for v in r] for r in rows[1:]]

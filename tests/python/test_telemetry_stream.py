@@ -139,6 +139,58 @@ def test_rerun_loads_the_rrd_with_plots_world_and_events(recorded):
     assert any("/events/direct/" in str(c) for c in ev.columns)
 
 
+def rrd_layout(path):
+    """(views as {(class, name, origin)}, tab names) of the last viewer layout in an .rrd."""
+    from rerun.experimental import RrdReader
+
+    reader = RrdReader(str(path))
+    layouts = reader.blueprints()
+    assert layouts and all(b.application_id == "ipm" for b in layouts), layouts
+    views, tabs = set(), []
+    for chunk in reader.stream(store=layouts[-1]):
+        batch = chunk.to_record_batch()
+        col = {f.name: batch.column(f.name).to_pylist() for f in batch.schema}
+        if "ViewBlueprint:class_identifier" in col:
+            for cls, name, origin in zip(col["ViewBlueprint:class_identifier"], col["ViewBlueprint:display_name"],
+                                         col["ViewBlueprint:space_origin"]):
+                views.add((cls[0], name[0], origin[0]))
+        if "ContainerBlueprint:display_name" in col:
+            tabs += [n[0] for n in col["ContainerBlueprint:display_name"]]
+    return views, sorted(tabs)
+
+
+def test_the_rrd_opens_with_a_tab_per_unit_showing_its_pendulum_events_and_plots(recorded):
+    from rerun.experimental import RrdReader
+
+    views, tabs = rrd_layout(recorded / "s.rrd")
+    units = [unit_of(row) for row in runs_csv(recorded / "study")]
+    assert tabs == sorted(units)
+    store = RrdReader(str(recorded / "s.rrd")).stream().collect()
+    plots = {str(c).split(":")[0] for c in store.reader(index="sim_time", contents="/plots/**").to_pandas().columns}
+    expected = set()
+    for u in units:
+        expected |= {("3D", "pendulum", f"/world/direct/{u}"), ("TextLog", "events", f"/events/direct/{u}"),
+                     ("TextDocument", "parameters", f"/params/direct/{u}")}
+        groups = [p.rsplit("/", 1)[1] for p in plots if p.startswith(f"/plots/direct/{u}/")]
+        assert sorted(groups) == ["applied", "com", "input", "main"], groups
+        expected |= {("TimeSeries", g, f"/plots/direct/{u}/{g}") for g in groups}
+    assert views == expected
+
+
+def test_a_recording_of_many_units_falls_back_to_reruns_automatic_layout(tmp_path):
+    from rerun.experimental import RrdReader
+
+    grid = [a if a != "0.4" else "0.005" for a in GRID]  # 81 runs: more than the 64 tabs
+    th.run_ipm(["study", *grid, "--out", tmp_path / "study", "--run", "many", "--record-rrd", tmp_path / "m.rrd"])
+    assert len(runs_csv(tmp_path / "study")) == 81
+    views, tabs = rrd_layout(tmp_path / "m.rrd")
+    assert views == set() and tabs == []
+    reader = RrdReader(str(tmp_path / "m.rrd"))
+    auto = [c.to_record_batch().column("ViewportBlueprint:auto_views").to_pylist()
+            for c in reader.stream(store=reader.blueprints()[-1]) if c.entity_path == "/viewport"]
+    assert auto == [[[True]]], auto
+
+
 def test_zenoh_subscriber_decodes_the_ipm_publisher(tmp_path):
     port = th.free_port()
     with th.zenoh_listener(port) as got:
@@ -276,3 +328,6 @@ def test_record_streams_to_a_live_rerun_viewer(tmp_path):
     for row in runs_csv(tmp_path / "study"):
         col = f"/plots/live/{unit_of(row)}/com:Scalars:scalars"
         assert int(df[col].notna().sum()) == round(float(row["time_s"]) / DT) + 1, col
+    # The viewer got the layout too: a tab per unit.
+    _, tabs = rrd_layout(saved)
+    assert tabs == sorted(unit_of(row) for row in runs_csv(tmp_path / "study"))

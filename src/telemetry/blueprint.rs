@@ -1,0 +1,84 @@
+//! The Rerun viewer layout (blueprint) of an ipm recording: one tab per unit, so opening a
+//! `.rrd` (or streaming to a viewer) shows each run's pendulum, events and plots side by
+//! side instead of Rerun's guess from the entity tree.
+//!
+//! A tab holds, left, the 3D pendulum (`/world/<run>/<unit>`), the events
+//! (`/events/<run>/<unit>`) and the parameters (`/params/<run>/<unit>`); right, one time series
+//! view per signal group (`/plots/<run>/<unit>/<group>`), the groups in stream order. The
+//! entity paths are those [`super::rrd_sink`] writes.
+
+use re_sdk::blueprint::{
+    Blueprint, ContainerLike, Horizontal, Spatial3DView, Tabs, TextDocumentView, TextLogView,
+    TimeSeriesView, Vertical,
+};
+
+/// Units beyond which the layout is Rerun's own (views chosen from the entity tree): the
+/// viewer slows down with thousands of views (a study's whole grid).
+pub const MAX_UNIT_TABS: usize = 64;
+
+/// What one unit's tab shows.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UnitView {
+    /// Run id.
+    pub run: String,
+    /// Unit name.
+    pub unit: String,
+    /// Signal groups, in stream order (`com`, `applied`, `main`, ...).
+    pub groups: Vec<String>,
+    /// Whether the unit has a 3D pendulum (it streams `com.x` and `com.z`).
+    pub world: bool,
+}
+
+impl UnitView {
+    fn tab(&self, with_run: bool) -> ContainerLike {
+        let base = |root: &str| format!("/{root}/{}/{}", self.run, self.unit);
+        let mut left: Vec<ContainerLike> = Vec::new();
+        if self.world {
+            left.push(
+                Spatial3DView::new("pendulum")
+                    .with_origin(base("world"))
+                    .into(),
+            );
+        }
+        left.push(
+            TextLogView::new("events")
+                .with_origin(base("events"))
+                .into(),
+        );
+        left.push(
+            TextDocumentView::new("parameters")
+                .with_origin(base("params"))
+                .into(),
+        );
+        let plots: Vec<ContainerLike> = self
+            .groups
+            .iter()
+            .map(|g| {
+                TimeSeriesView::new(g.as_str())
+                    .with_origin(format!("{}/{g}", base("plots")))
+                    .into()
+            })
+            .collect();
+        let name = if with_run {
+            format!("{}/{}", self.run, self.unit)
+        } else {
+            self.unit.clone()
+        };
+        Horizontal::new([Vertical::new(left).into(), Vertical::new(plots).into()])
+            .with_column_shares([1.0, 2.0])
+            .with_name(name)
+            .into()
+    }
+}
+
+/// The layout of a recording holding `units`: a tab per unit, named by the unit (by run/unit
+/// when the recording holds several runs); Rerun's automatic layout for more than
+/// [`MAX_UNIT_TABS`] units.
+pub fn recording_layout(units: &[UnitView]) -> Blueprint {
+    if units.len() > MAX_UNIT_TABS {
+        return Blueprint::auto();
+    }
+    let several_runs = units.iter().any(|u| u.run != units[0].run);
+    let tabs: Vec<ContainerLike> = units.iter().map(|u| u.tab(several_runs)).collect();
+    Blueprint::new(Tabs::new(tabs)).with_auto_views(false)
+}
