@@ -135,14 +135,20 @@ fn end_to_end(n: u64, rrd: bool) -> (f64, u64) {
     )
 }
 
-/// One sink alone, fed batches in-process: what each file costs per sample.
-fn sink_only(n: u64, which: &str) -> f64 {
+/// One sink alone, fed batches in-process: what each file costs per sample. Without `pendulum`
+/// `com.z` is renamed, so the same columns are written but no 3D pose is drawn.
+fn sink_only(n: u64, which: &str, pendulum: bool) -> f64 {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut sink: Box<dyn Sink> = match which {
         "mcap" => Box::new(McapSink::create(&dir.path().join("s.mcap")).expect("mcap")),
         _ => Box::new(RrdSink::create(&dir.path().join("s.rrd"), "bench").expect("rrd")),
     };
-    let signals = model_signals(ModelKind::Lipm);
+    let mut signals = model_signals(ModelKind::Lipm);
+    if !pendulum {
+        for s in signals.iter_mut().filter(|s| s.name == "com.z") {
+            s.name = "com.height".into();
+        }
+    }
     let batch_len = 1000;
     let table = sample_table(signals.len());
     let start = Instant::now();
@@ -335,9 +341,11 @@ fn main() {
         raw_zenoh(n)
     );
     for which in ["mcap", "rrd"] {
+        // Alternating, so drift of the machine hits both alike.
+        let (with, without) = (sink_only(n, which, true), sink_only(n, which, false));
         println!(
-            "{which} sink alone, in-process batches of 1000: {:.0} samples/s",
-            sink_only(n, which)
+            "{which} sink alone, in-process batches of 1000: {with:.0} samples/s; without the 3D pendulum {without:.0} ({:.2}x)",
+            without / with
         );
     }
     let (rate, dropped) = end_to_end(n, true);

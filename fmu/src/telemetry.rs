@@ -458,10 +458,20 @@ mod engine_events {
     use zenoh::Wait;
 
     use crate::instance::tests::instance;
-    use crate::instance::Status;
+    use crate::instance::{Instance, Status};
 
-    #[test]
-    fn a_walking_engine_streams_a_step_placed_event_per_footstep() {
+    type Events = Arc<Mutex<Vec<(EventKind, String)>>>;
+
+    /// A recorder session on a free loopback port collecting the events of run `run`; a
+    /// WalkingEngine instance streaming to it, initialised.
+    fn walker_and_listener(
+        run: &str,
+    ) -> (
+        Box<Instance>,
+        TelemetrySession,
+        zenoh::pubsub::Subscriber<()>,
+        Events,
+    ) {
         let port = std::net::TcpListener::bind("127.0.0.1:0")
             .and_then(|l| l.local_addr())
             .expect("a loopback port")
@@ -469,11 +479,11 @@ mod engine_events {
         let endpoint = format!("tcp/127.0.0.1:{port}");
         let session = TelemetrySession::open(&ZenohOptions::listen_on(&endpoint), Role::Recorder)
             .expect("a listening session");
-        let got: Arc<Mutex<Vec<(EventKind, String)>>> = Arc::default();
+        let got: Events = Arc::default();
         let sink = Arc::clone(&got);
-        let _sub = session
+        let sub = session
             .zenoh()
-            .declare_subscriber("ipm/ev/**")
+            .declare_subscriber(format!("ipm/{run}/**"))
             .callback(move |s| {
                 if let Ok(Message::Event(e)) = decode(&s.payload().to_bytes()) {
                     sink.lock()
@@ -486,43 +496,97 @@ mod engine_events {
         let mut i = instance(UnitKind::WalkingEngine, "walker");
         assert_eq!(i.set_boolean(&[TELEMETRY_VR], &[1]), Ok(Status::Ok));
         assert_eq!(
-            i.set_string(&[TELEMETRY_VR, TELEMETRY_VR + 1], &[&endpoint, "ev"]),
+            i.set_string(&[TELEMETRY_VR, TELEMETRY_VR + 1], &[&endpoint, run]),
             Ok(Status::Ok)
         );
         assert_eq!(i.setup_experiment(None, 0.0, None), Ok(Status::Ok));
         assert_eq!(i.enter_initialization_mode(), Ok(Status::Ok));
         assert_eq!(i.exit_initialization_mode(), Ok(Status::Ok));
+        (i, session, sub, got)
+    }
+
+    /// The details of the `kind` events received, once there are `n` (or after 10 s).
+    fn details(got: &Events, kind: EventKind, n: usize) -> Vec<String> {
+        let end = Instant::now() + Duration::from_secs(10);
+        loop {
+            let found: Vec<String> = got
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .iter()
+                .filter(|(k, _)| *k == kind)
+                .map(|(_, d)| d.clone())
+                .collect();
+            if found.len() >= n || Instant::now() > end {
+                return found;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    fn engine_vr(name: &str) -> u32 {
+        engine_variables()
+            .into_iter()
+            .find(|v| v.name == name)
+            .map(|v| v.vr)
+            .expect("an engine variable")
+    }
+
+    #[test]
+    fn a_walking_engine_streams_a_step_placed_event_per_footstep() {
+        let (mut i, _session, _sub, got) = walker_and_listener("ev");
         for k in 0..3000 {
             assert_eq!(i.do_step(k as f64 * 1e-3, 1e-3), Ok(Status::Ok));
         }
-        let steps_vr = engine_variables()
-            .into_iter()
-            .find(|v| v.name == "steps.done")
-            .map(|v| v.vr)
-            .expect("the engine counts its steps");
         let mut steps = [0];
-        assert_eq!(i.get_integer(&[steps_vr], &mut steps), Ok(Status::Ok));
+        assert_eq!(
+            i.get_integer(&[engine_vr("steps.done")], &mut steps),
+            Ok(Status::Ok)
+        );
         i.stop_telemetry("test");
         assert!(
             steps[0] >= 2,
             "the default command walks: {} steps",
             steps[0]
         );
-        let end = Instant::now() + Duration::from_secs(10);
-        let placed = loop {
-            let placed: Vec<String> = got
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .iter()
-                .filter(|(k, _)| *k == EventKind::StepPlaced)
-                .map(|(_, d)| d.clone())
-                .collect();
-            if placed.len() >= steps[0] as usize || Instant::now() > end {
-                break placed;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        };
+        let placed = details(&got, EventKind::StepPlaced, steps[0] as usize);
         let expected: Vec<String> = (1..=steps[0]).map(|n| format!("{n} steps done")).collect();
         assert_eq!(placed, expected);
+    }
+
+    #[test]
+    fn a_pushed_walking_engine_streams_each_strategy_switch() {
+        let (mut i, _session, _sub, got) = walker_and_listener("sw");
+        let (strategy_vr, push_vr) = (engine_vr("strategy"), engine_vr("push.fx"));
+        let strategy = |i: &mut Instance| {
+            let mut out = [std::ptr::null()];
+            assert_eq!(i.get_string(&[strategy_vr], &mut out), Ok(Status::Ok));
+            // SAFETY: fmi2GetString's strings stay valid until the next call on the instance,
+            // and the text is copied before that.
+            unsafe { std::ffi::CStr::from_ptr(out[0]) }
+                .to_string_lossy()
+                .into_owned()
+        };
+        // 4 N s forward while walking: more than ankle and hip recover (engine_push.rs).
+        let mut last = strategy(&mut i);
+        let mut switches = Vec::new();
+        for k in 0..3000 {
+            let force = if (1000..1100).contains(&k) { 40.0 } else { 0.0 };
+            assert_eq!(i.set_real(&[push_vr], &[force]), Ok(Status::Ok));
+            assert_eq!(i.do_step(k as f64 * 1e-3, 1e-3), Ok(Status::Ok));
+            let now = strategy(&mut i);
+            if now != last {
+                switches.push(now.clone());
+                last = now;
+            }
+        }
+        i.stop_telemetry("test");
+        assert!(
+            switches.len() >= 2,
+            "the push makes the engine switch strategy and back: {switches:?}"
+        );
+        assert_eq!(
+            details(&got, EventKind::StrategySwitch, switches.len()),
+            switches
+        );
     }
 }

@@ -5,8 +5,11 @@
 //! without a dot to `.../state/main`), one protobuf message per sample with `time` and the
 //! group's fields (schema encoding `protobuf`, a `FileDescriptorSet`; see [`super::protobuf`]),
 //! `ipm/<run>/<unit>/event` (JSON with a `jsonschema`) and the same events as Foxglove's
-//! well-known `foxglove.Log` on `ipm/<run>/<unit>/log` (Foxglove's Log panel lists them). Channel metadata: `run`, `unit`,
-//! `group`, `signals` (the original names, in field order after `time`) and `units`.
+//! well-known `foxglove.Log` on `ipm/<run>/<unit>/log` (Foxglove's Log panel lists them), and,
+//! for units with `com.x` and `com.z`, the pendulum as a `foxglove.SceneUpdate` on
+//! `ipm/<run>/<unit>/scene` every 10 ms of simulation time (the 3D panel; see
+//! [`super::foxglove_msgs`]). Channel metadata: `run`, `unit`, `group`, `signals` (the original
+//! names, in field order after `time`) and `units`.
 //! `log_time = publish_time =` simulation time in ns, so Foxglove and PlotJuggler plot on the
 //! simulation clock. Metadata records: `ipm` (format and software versions, written first)
 //! and one `params` record per unit (written when its parameters arrive). A write error (a
@@ -21,10 +24,14 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{json, Value};
 
+use foxglove::schemas::{Log, SceneUpdate};
+
 use super::format::{signal_groups, Event, EventKind, RunParams, Signal, StateBatch};
+use super::foxglove_msgs::{encode, event_log, move_pendulum, pendulum_scene, schema};
 use super::keys::{key, Stream};
 use super::mcap_writer::McapWriter;
-use super::protobuf::{foxglove_log, foxglove_log_descriptor, FlatMessage, LogLevel};
+use super::pendulum::{pose_rows, PendulumColumns};
+use super::protobuf::FlatMessage;
 use super::sink::{create_new_file, Sink};
 use super::TelemetryError;
 
@@ -76,6 +83,16 @@ fn nanos(t: f64) -> u64 {
     }
 }
 
+/// A unit's scene channel: its id, the time of its last pose and that pose, moved for the next
+/// one (building a scene anew costs more than writing it).
+struct Scene {
+    id: u16,
+    last: f64,
+    /// Whether the pose has a CoP and a capture point ball.
+    ground: (bool, bool),
+    update: SceneUpdate,
+}
+
 /// Writes telemetry into an MCAP file.
 pub struct McapSink<W: Write = BufWriter<File>> {
     writer: Option<McapWriter<W>>,
@@ -83,6 +100,8 @@ pub struct McapSink<W: Write = BufWriter<File>> {
     states: HashMap<(String, String, Vec<Signal>), Vec<GroupChannel>>,
     /// Per unit: the JSON event channel and its `foxglove.Log` twin.
     events: HashMap<(String, String), (u16, u16)>,
+    /// Per unit with a pendulum: its scene channel and last pose.
+    scenes: HashMap<(String, String), Scene>,
     buf: Vec<u8>,
     fmt: ryu::Buffer,
     failed: Option<String>,
@@ -123,6 +142,7 @@ impl<W: Write> McapSink<W> {
             path,
             states: HashMap::new(),
             events: HashMap::new(),
+            scenes: HashMap::new(),
             buf: Vec::with_capacity(512),
             fmt: ryu::Buffer::new(),
             failed: None,
@@ -163,6 +183,81 @@ impl<W: Write> McapSink<W> {
                     .unwrap_or_else(|| "the file is already finished".into()),
             }),
         }
+    }
+
+    /// A channel for a Foxglove message type `M` on `topic`.
+    fn add_foxglove_channel<M: foxglove::Encode>(
+        &mut self,
+        topic: &str,
+        run: &str,
+        unit: &str,
+    ) -> Result<u16, TelemetryError> {
+        let Some((name, encoding, data)) = schema::<M>() else {
+            return Err(TelemetryError::Mcap {
+                path: self.path.clone(),
+                message: format!("no schema for the Foxglove message of {topic}"),
+            });
+        };
+        let meta = BTreeMap::from([
+            ("run".to_string(), run.to_string()),
+            ("unit".to_string(), unit.to_string()),
+        ]);
+        let w = self.writer()?;
+        let sid = w.add_schema(&name, &encoding, &data);
+        let r = w.add_channel(sid, topic, &encoding, meta);
+        r.map_err(|e| self.fail(e))
+    }
+
+    /// Writes a batch's pendulum poses (every [`super::pendulum::POSE_EVERY`]) as scene updates.
+    fn scene(&mut self, b: &StateBatch) -> Result<(), TelemetryError> {
+        let Some(cols) = PendulumColumns::of(b) else {
+            return Ok(());
+        };
+        let k = (b.run.clone(), b.unit.clone());
+        let ground = (cols.zmp.is_some(), cols.cp.is_some());
+        let mut scene = match self.scenes.remove(&k) {
+            Some(s) => s,
+            None => {
+                let topic = format!("ipm/{}/{}/scene", b.run, b.unit);
+                let id = self.add_foxglove_channel::<SceneUpdate>(&topic, &b.run, &b.unit)?;
+                Scene {
+                    id,
+                    last: f64::NEG_INFINITY,
+                    ground: (false, false),
+                    update: SceneUpdate::default(),
+                }
+            }
+        };
+        let rows = pose_rows(&b.time, &mut scene.last);
+        let mut buf = std::mem::take(&mut self.buf);
+        let mut result = Ok(());
+        for r in rows {
+            let value = |c: Option<usize>| c.map(|c| b.values[c][r]);
+            let (t, com) = (b.time[r], (b.values[cols.x][r], b.values[cols.z][r]));
+            let (cop, cp) = (value(cols.zmp), value(cols.cp));
+            if scene.update.entities.is_empty() || scene.ground != ground {
+                scene.update = pendulum_scene(&b.unit, t, com, cop, cp);
+                scene.ground = ground;
+            } else {
+                move_pendulum(&mut scene.update, t, com, cop, cp);
+            }
+            if let Err(message) = encode(&scene.update, &mut buf) {
+                result = Err(TelemetryError::Mcap {
+                    path: self.path.clone(),
+                    message,
+                });
+                break;
+            }
+            let t = nanos(t);
+            let w = self.writer()?;
+            if let Err(e) = w.message(scene.id, t, t, &buf) {
+                result = Err(self.fail(e));
+                break;
+            }
+        }
+        self.buf = buf;
+        self.scenes.insert(k, scene);
+        result
     }
 
     /// Adds the group channels of a signal list of a unit.
@@ -259,7 +354,7 @@ impl<W: Write> Sink for McapSink<W> {
         }
         self.buf = buf;
         self.states.insert(k, channels);
-        result
+        result.and_then(|()| self.scene(b))
     }
 
     fn event(&mut self, e: &Event) -> Result<(), TelemetryError> {
@@ -275,17 +370,12 @@ impl<W: Write> Sink for McapSink<W> {
                 let schema = event_schema().to_string();
                 let w = self.writer()?;
                 let sid = w.add_schema("ipm.event", "jsonschema", schema.as_bytes());
-                let log_sid = w.add_schema("foxglove.Log", "protobuf", &foxglove_log_descriptor());
-                let ids = w
-                    .add_channel(sid, &topic, "json", meta.clone())
-                    .and_then(|id| {
-                        let log_topic = format!("ipm/{}/{}/log", e.run, e.unit);
-                        w.add_channel(log_sid, &log_topic, "protobuf", meta)
-                            .map(|log| (id, log))
-                    })
-                    .map_err(|err| self.fail(err))?;
-                self.events.insert(k, ids);
-                ids
+                let r = w.add_channel(sid, &topic, "json", meta);
+                let id = r.map_err(|err| self.fail(err))?;
+                let log_topic = format!("ipm/{}/{}/log", e.run, e.unit);
+                let log = self.add_foxglove_channel::<Log>(&log_topic, &e.run, &e.unit)?;
+                self.events.insert(k, (id, log));
+                (id, log)
             }
         };
         let mut text = String::new();
@@ -301,18 +391,20 @@ impl<W: Write> Sink for McapSink<W> {
             quoted(&e.detail)
         );
         let t = nanos(e.time);
-        let level = if e.kind == EventKind::Fallen {
-            LogLevel::Warning
-        } else {
-            LogLevel::Info
-        };
         let line = if e.detail.is_empty() {
             e.kind.as_str().to_string()
         } else {
             format!("{}: {}", e.kind.as_str(), e.detail)
         };
         let mut log = std::mem::take(&mut self.buf);
-        foxglove_log(&mut log, e.time, level, &line, &e.unit);
+        let record = event_log(e.time, &line, &e.unit, e.kind == EventKind::Fallen);
+        if let Err(message) = encode(&record, &mut log) {
+            self.buf = log;
+            return Err(TelemetryError::Mcap {
+                path: self.path.clone(),
+                message,
+            });
+        }
         let w = self.writer()?;
         let r = w
             .message(id, t, t, text.as_bytes())

@@ -8,8 +8,9 @@
 //! - [`publisher`]: [`Publisher`], an [`crate::run::Observer`] that never blocks or fails the
 //!   simulation.
 //! - [`recorder`]: subscribes and writes [`sink::Sink`]s until stopped; [`mcap_sink`] and
-//!   [`rrd_sink`] are the files ([`blueprint`]: the Rerun viewer's layout of them); [`recover`]
-//!   salvages an MCAP cut short by a crash.
+//!   [`rrd_sink`] are the files ([`blueprint`]: the Rerun viewer's layout of them;
+//!   [`foxglove_msgs`]: Foxglove's scene and log messages; [`pendulum`]: what both draw in 3D);
+//!   [`recover`] salvages an MCAP cut short by a crash.
 //! - [`direct`]: recording without Zenoh (the study's chosen runs, a co-simulation's results).
 //!
 //! This module owns everything that knows Zenoh, MCAP or Rerun; the run loop stays unaware.
@@ -22,11 +23,15 @@ pub mod cli;
 #[cfg(feature = "telemetry")]
 pub mod direct;
 pub mod format;
+#[cfg(feature = "telemetry")]
+pub mod foxglove_msgs;
 pub mod keys;
 #[cfg(feature = "telemetry")]
 pub mod mcap_sink;
 #[cfg(feature = "telemetry")]
 pub mod mcap_writer;
+#[cfg(feature = "telemetry")]
+pub mod pendulum;
 #[cfg(feature = "telemetry")]
 pub mod protobuf;
 pub mod publisher;

@@ -9,7 +9,8 @@
 //! static TextDocument with the parameters as JSON; and, where the unit has `com.x` and
 //! `com.z`, `/world/<run>/<unit>/leg` (line strip ankle -> COM), `/world/<run>/<unit>/com`
 //! (point) and `/world/<run>/<unit>/ground` (CoP and capture point on the ground, z = 0),
-//! thinned to one pose per 10 ms of simulation time. Frame: x forward, z up, y = 0 (sagittal).
+//! thinned to one pose per 10 ms of simulation time ([`super::pendulum`]). Frame: x forward,
+//! z up, y = 0 (sagittal).
 //!
 //! The file (or viewer) also gets the layout of [`super::blueprint`], a tab per unit, sent
 //! again at a checkpoint or at the end whenever units were added since.
@@ -28,6 +29,7 @@ use re_sdk_types::components::{Color, LineStrip3D, TextLogLevel};
 
 use super::blueprint::{recording_layout, UnitView, MAX_UNIT_TABS};
 use super::format::{signal_groups, Event, EventKind, RunParams, StateBatch};
+use super::pendulum::{pose_rows, PendulumColumns};
 use super::sink::{create_new_file, Sink};
 use super::TelemetryError;
 
@@ -37,8 +39,6 @@ pub const TIMELINE: &str = "sim_time";
 pub const APPLICATION_ID: &str = "ipm";
 /// Rows per plot chunk (at 1 kHz: 8 s of simulation; a checkpoint sends fewer).
 const ROWS_PER_CHUNK: usize = 8192;
-/// Simulation time between two 3D poses, s.
-const WORLD_EVERY: f64 = 0.01;
 
 /// Writes telemetry into a Rerun .rrd file.
 pub struct RrdSink {
@@ -216,23 +216,18 @@ impl RrdSink {
     }
 
     fn send_world(&mut self, b: &StateBatch) -> Result<(), TelemetryError> {
-        let col = |name: &str| b.signals.iter().position(|s| s.name == name);
-        let (Some(ix), Some(iz)) = (col("com.x"), col("com.z")) else {
+        let Some(PendulumColumns {
+            x: ix,
+            z: iz,
+            zmp: izmp,
+            cp: icp,
+        }) = PendulumColumns::of(b)
+        else {
             return Ok(());
         };
-        let (izmp, icp) = (col("zmp"), col("cp"));
         let k = (b.run.clone(), b.unit.clone());
         let mut last = self.last_pose.get(&k).copied().unwrap_or(f64::NEG_INFINITY);
-        let rows: Vec<usize> = (0..b.len())
-            .filter(|&r| {
-                let t = b.time[r];
-                let take = t >= last + WORLD_EVERY - 1e-12;
-                if take {
-                    last = t;
-                }
-                take
-            })
-            .collect();
+        let rows = pose_rows(&b.time, &mut last);
         if rows.is_empty() {
             return Ok(());
         }

@@ -194,12 +194,17 @@ def _iter_mcap(path, seeking):
 
 
 def _decode_mcap_message(schema, channel, data):
-    if channel.message_encoding == "protobuf" and schema.name == "foxglove.Log":
+    if channel.message_encoding == "protobuf" and schema.name.startswith("foxglove."):
         from mcap_protobuf.decoder import DecoderFactory
 
-        log = DecoderFactory().decoder_for("protobuf", schema)(data)
-        return {"time": log.timestamp.seconds + log.timestamp.nanos * 1e-9, "level": log.level,
-                "message": log.message, "name": log.name}
+        msg = DecoderFactory().decoder_for("protobuf", schema)(data)
+        if schema.name == "foxglove.SceneUpdate":
+            (e,) = msg.entities
+            return {"time": e.timestamp.seconds + e.timestamp.nanos * 1e-9, "id": e.id, "frame": e.frame_id,
+                    "leg": [(p.x, p.y, p.z) for p in e.lines[0].points],
+                    "balls": [(b.pose.position.x, b.pose.position.z) for b in e.spheres]}
+        return {"time": msg.timestamp.seconds + msg.timestamp.nanos * 1e-9, "level": msg.level,
+                "message": msg.message, "name": msg.name}
     if channel.message_encoding == "protobuf":
         names = json.loads(channel.metadata["signals"])
         values = decode_flat_protobuf(data)

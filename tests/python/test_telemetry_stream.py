@@ -87,7 +87,7 @@ def test_mcap_channels_are_per_group_with_protobuf_schemas_and_parameter_metadat
     unit = "lipm_ankle_x0_v0.1"
     topics = sorted(c.topic for c in summary.channels.values() if c.topic.startswith(f"ipm/direct/{unit}/"))
     assert topics == [f"ipm/direct/{unit}/{t}" for t in
-                      ("event", "log", "state/applied", "state/com", "state/input", "state/main")]
+                      ("event", "log", "scene", "state/applied", "state/com", "state/input", "state/main")]
     com = next(c for c in summary.channels.values() if c.topic == f"ipm/direct/{unit}/state/com")
     assert json.loads(com.metadata["signals"]) == ["com.x", "com.xd", "com.z", "com.zd"]
     assert json.loads(com.metadata["units"])["com.xd"] == "m/s"
@@ -137,6 +137,29 @@ def test_rerun_loads_the_rrd_with_plots_world_and_events(recorded):
         assert f"/world/direct/lipm_ankle_x0_v0.1/{e}" in wcols
     ev = store.reader(index="sim_time", contents="/events/**").to_pandas()
     assert any("/events/direct/" in str(c) for c in ev.columns)
+
+
+def test_mcap_draws_the_pendulum_for_foxgloves_3d_panel_every_10_ms(recorded):
+    """`ipm/<run>/<unit>/scene`: Foxglove's well-known foxglove.SceneUpdate (decoded here by the
+    protobuf runtime from the schema in the file), one pose per 10 ms of simulation time: the
+    leg from the ankle to the COM, the COM, CoP and capture point as balls."""
+    from mcap.reader import make_reader
+
+    unit = "lipm_ankle_x0_v0.1"
+    with open(recorded / "s.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    scene = next(c for c in summary.channels.values() if c.topic == f"ipm/direct/{unit}/scene")
+    assert summary.schemas[scene.schema_id].name == "foxglove.SceneUpdate"
+    assert scene.message_encoding == "protobuf"
+    samples = th.mcap_samples(recorded / "s.mcap")[("direct", unit)]
+    poses = [m for t, m, _, _ in th.mcap_messages(recorded / "s.mcap") if t == scene.topic]
+    assert len(poses) == (len(samples) - 1) // 10 + 1
+    for k, pose in enumerate(poses):
+        s = samples[10 * k]
+        assert pose["time"] == pytest.approx(s["time"], abs=1e-9)
+        assert (pose["id"], pose["frame"]) == (unit, "world")
+        assert pose["leg"] == [(0.0, 0.0, 0.0), (s["com.x"], 0.0, s["com.z"])]
+        assert pose["balls"] == [(s["com.x"], s["com.z"]), (s["zmp"], 0.0), (s["cp"], 0.0)]
 
 
 def rrd_layout(path):
