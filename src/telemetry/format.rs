@@ -54,6 +54,16 @@ impl Signal {
     }
 }
 
+/// Simulation time in s as whole nanoseconds, the time of MCAP records and Foxglove
+/// timestamps (negative and non-finite times clamp to 0).
+pub fn time_nanos(t: f64) -> u64 {
+    if t.is_finite() && t > 0.0 {
+        (t * 1e9).round() as u64
+    } else {
+        0
+    }
+}
+
 /// Group of the signals without a dot (`cp`, `zmp`, `recovered`).
 pub const MAIN_GROUP: &str = "main";
 

@@ -8,6 +8,9 @@ use foxglove::schemas::{
 };
 use foxglove::Encode;
 
+use super::format::time_nanos;
+use super::pendulum::{COP_RGB, CP_RGB};
+
 /// Frame of every scene entity (the 3D panel's display frame).
 pub const SCENE_FRAME: &str = "world";
 
@@ -25,11 +28,7 @@ pub fn encode<M: Encode>(m: &M, out: &mut Vec<u8>) -> Result<(), String> {
 /// Simulation time in s as a Foxglove timestamp (negative and non-finite times clamp to 0;
 /// u32 seconds hold 136 years of simulation).
 pub fn timestamp(time: f64) -> Timestamp {
-    let ns = if time.is_finite() && time > 0.0 {
-        (time * 1e9).round() as u64
-    } else {
-        0
-    };
+    let ns = time_nanos(time);
     let sec = u32::try_from(ns / 1_000_000_000).unwrap_or(u32::MAX);
     Timestamp::new(sec, (ns % 1_000_000_000) as u32)
 }
@@ -40,6 +39,14 @@ fn point(x: f64, z: f64) -> Point3 {
 
 fn rgb(r: f64, g: f64, b: f64) -> Option<Color> {
     Some(Color { r, g, b, a: 1.0 })
+}
+
+fn rgb8([r, g, b]: [u8; 3]) -> Option<Color> {
+    rgb(
+        f64::from(r) / 255.0,
+        f64::from(g) / 255.0,
+        f64::from(b) / 255.0,
+    )
 }
 
 fn at(x: f64, z: f64) -> Option<Pose> {
@@ -68,7 +75,7 @@ fn ball(x: f64, z: f64, diameter: f64, color: Option<Color>) -> SpherePrimitive 
 
 /// One pose of a unit's pendulum as a scene entity `unit` (replacing its previous pose): the
 /// leg from the ankle (origin) to the COM `(x, z)`, the COM as a ball, and, where streamed,
-/// the CoP (orange) and the capture point (blue) on the ground. Colours as in the Rerun file.
+/// the CoP and the capture point on the ground, in the colours of [`super::pendulum`].
 pub fn pendulum_scene(
     unit: &str,
     time: f64,
@@ -79,10 +86,10 @@ pub fn pendulum_scene(
     let (x, z) = com;
     let mut spheres = vec![ball(x, z, 0.08, rgb(0.9, 0.9, 0.9))];
     if let Some(c) = cop {
-        spheres.push(ball(c, 0.0, 0.03, rgb(0.9, 0.47, 0.08)));
+        spheres.push(ball(c, 0.0, 0.03, rgb8(COP_RGB)));
     }
     if let Some(c) = cp {
-        spheres.push(ball(c, 0.0, 0.03, rgb(0.12, 0.47, 0.9)));
+        spheres.push(ball(c, 0.0, 0.03, rgb8(CP_RGB)));
     }
     SceneUpdate {
         deletions: Vec::new(),

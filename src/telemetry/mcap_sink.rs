@@ -26,7 +26,7 @@ use serde_json::{json, Value};
 
 use foxglove::schemas::{Log, SceneUpdate};
 
-use super::format::{signal_groups, Event, EventKind, RunParams, Signal, StateBatch};
+use super::format::{signal_groups, time_nanos, Event, EventKind, RunParams, Signal, StateBatch};
 use super::foxglove_msgs::{encode, event_log, move_pendulum, pendulum_scene, schema};
 use super::keys::{key, Stream};
 use super::mcap_writer::McapWriter;
@@ -72,15 +72,6 @@ fn event_schema() -> Value {
             "detail": {"type": "string"}
         }
     })
-}
-
-/// Simulation time in s to MCAP nanoseconds (negative and non-finite times clamp to 0).
-fn nanos(t: f64) -> u64 {
-    if t.is_finite() && t > 0.0 {
-        (t * 1e9).round() as u64
-    } else {
-        0
-    }
 }
 
 /// A unit's scene channel: its id, the time of its last pose and that pose, moved for the next
@@ -248,7 +239,7 @@ impl<W: Write> McapSink<W> {
                 });
                 break;
             }
-            let t = nanos(t);
+            let t = time_nanos(t);
             let w = self.writer()?;
             if let Err(e) = w.message(scene.id, t, t, &buf) {
                 result = Err(self.fail(e));
@@ -340,7 +331,7 @@ impl<W: Write> Sink for McapSink<W> {
         let mut buf = std::mem::take(&mut self.buf);
         let mut result = Ok(());
         'rows: for row in 0..b.len() {
-            let t = nanos(b.time[row]);
+            let t = time_nanos(b.time[row]);
             for c in &channels {
                 let values = c.columns.iter().map(|&col| b.values[col][row]);
                 c.message
@@ -390,7 +381,7 @@ impl<W: Write> Sink for McapSink<W> {
             e.kind.as_str(),
             quoted(&e.detail)
         );
-        let t = nanos(e.time);
+        let t = time_nanos(e.time);
         let line = if e.detail.is_empty() {
             e.kind.as_str().to_string()
         } else {

@@ -10,6 +10,11 @@ use super::format::StateBatch;
 /// watch and a tenth of the samples of a 1 kHz run.
 pub const POSE_EVERY: f64 = 0.01;
 
+/// Colour of the CoP on the ground (orange), in both recordings.
+pub const COP_RGB: [u8; 3] = [230, 120, 20];
+/// Colour of the capture point on the ground (blue), in both recordings.
+pub const CP_RGB: [u8; 3] = [30, 120, 230];
+
 /// Columns of a batch the pendulum is drawn from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PendulumColumns {

@@ -17,8 +17,9 @@ use serde_json::Value;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
-use super::format::Signal;
-use super::format::{encode_event, encode_params, encode_state, Event, EventKind, RunParams};
+use super::format::{
+    encode_event, encode_params, encode_state, Event, EventKind, RunParams, Signal,
+};
 use super::keys::{check_chunk, key, Stream};
 use super::rows::{RowBlock, RowBuffer};
 use super::session::{Role, TelemetrySession, ZenohOptions};

@@ -29,7 +29,7 @@ use re_sdk_types::components::{Color, LineStrip3D, TextLogLevel};
 
 use super::blueprint::{recording_layout, UnitView, MAX_UNIT_TABS};
 use super::format::{signal_groups, Event, EventKind, RunParams, StateBatch};
-use super::pendulum::{pose_rows, PendulumColumns};
+use super::pendulum::{pose_rows, PendulumColumns, COP_RGB, CP_RGB};
 use super::sink::{create_new_file, Sink};
 use super::TelemetryError;
 
@@ -276,7 +276,7 @@ impl RrdSink {
                 .collect();
             let colors: Vec<Color> = rows
                 .iter()
-                .flat_map(|_| [Color::from_rgb(230, 120, 20), Color::from_rgb(30, 120, 230)])
+                .flat_map(|_| [COP_RGB, CP_RGB].map(|[r, g, b]| Color::from_rgb(r, g, b)))
                 .collect();
             send(
                 format!("{base}/ground"),
