@@ -4,7 +4,8 @@
 use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion};
 
 use ipm::integrate::rk4;
-use ipm::model::{BalanceModel, Input, Model, ModelKind};
+use ipm::model::{BalanceModel, Input};
+use ipm::models::{Model, ModelKind};
 use ipm::params::Params;
 use ipm::run::{Control, Simulator};
 use ipm::strategy::StrategySet;

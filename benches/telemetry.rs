@@ -11,7 +11,8 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use ipm::model::{Input, ModelKind};
+use ipm::model::Input;
+use ipm::models::ModelKind;
 use ipm::params::Params;
 use ipm::run::{Control, Observer, Sample, Simulator};
 use ipm::strategy::StrategySet;

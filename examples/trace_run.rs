@@ -3,7 +3,7 @@
 
 use std::process::ExitCode;
 
-use ipm::model::ModelKind;
+use ipm::models::ModelKind;
 use ipm::params::Params;
 use ipm::run::{run_case, Observer, Sample};
 use ipm::strategy::StrategySet;

@@ -5,7 +5,7 @@
 //! corrected; a capture-point controller for the ankle, hip and height strategies; an exact
 //! fixed-step integrator; and the push-recovery study.
 //!
-//! Data flow: [`params::Params`] -> [`model::Model`] -> [`run::Simulator`] (RK4 +
+//! Data flow: [`params::Params`] -> [`models::Model`] -> [`run::Simulator`] (RK4 +
 //! [`strategy::balance`] + recovery monitor) -> [`run::Observer`]s and [`study`] outputs.
 //! The FMI export boundary is the `ipm-fmu` crate; the only FFI here is the co-simulation
 //! master's FMU importer ([`cosim::importer`]).

@@ -1,119 +1,22 @@
-//! The balance-model interface shared by the six models: state, inputs, outputs, capabilities.
+//! The balance-model interface every model implements: state, inputs, outputs, capabilities, and
+//! the descriptor ([`ModelInfo`]) the registry in [`crate::models`] reads.
 //!
 //! Conventions (sagittal plane): x forward from the stance ankle, z up, angles positive when the
 //! body pitches forward. The CoP `p` is confined to the foot, `omega` is the model's LIPM-equivalent
 //! natural frequency, the capture point (DCM) is `xi = x + xdot/omega` and the CMP is
 //! `c = p + tau_w/(m g)`, so that `xi_dot = omega (xi - c)` for every LIPM-type model.
-//! This module knows nothing about integration, controllers, files or FMI.
+//! This module knows nothing about integration, controllers, files or FMI, nor which models exist.
 
 use nalgebra::SVector;
 use serde::Serialize;
-use std::fmt;
-use std::str::FromStr;
 
-use crate::models::{
-    elippfm::Elippfm, ip::Ip, lipm::Lipm, lippfm::Lippfm, mmipm::Mmipm, tmipm::Tmipm,
-};
-use crate::params::{ParamError, Params};
+use crate::params::Params;
 
 /// Largest state dimension of any model; smaller states are zero-padded.
 pub const MAX_STATES: usize = 6;
 
 /// A model state, zero-padded to [`MAX_STATES`] (fixed size keeps stepping allocation-free).
 pub type State = SVector<f64, MAX_STATES>;
-
-/// The six balance models of the paper.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
-pub enum ModelKind {
-    /// Nonlinear inverted pendulum of fixed length on a foot (Hemami 1977).
-    Ip,
-    /// Linear inverted pendulum (Kajita 1991).
-    Lipm,
-    /// Two-mass inverted pendulum: main mass plus the swing leg at the swing ankle (Albert 2003).
-    Tmipm,
-    /// Multiple-mass inverted pendulum: thigh, shin and foot of the swing leg (Albert 2003).
-    Mmipm,
-    /// Linear inverted pendulum plus flywheel (Pratt 2006).
-    Lippfm,
-    /// Enhanced LIPPFM: pendulum with mass and inertia, flywheel on top (Kasaei 2017).
-    Elippfm,
-}
-
-impl ModelKind {
-    /// Every model, in the paper's order.
-    pub const ALL: [ModelKind; 6] = [
-        ModelKind::Ip,
-        ModelKind::Lipm,
-        ModelKind::Tmipm,
-        ModelKind::Mmipm,
-        ModelKind::Lippfm,
-        ModelKind::Elippfm,
-    ];
-
-    /// Short lower-case name used on the command line and in files.
-    pub fn name(self) -> &'static str {
-        match self {
-            ModelKind::Ip => "ip",
-            ModelKind::Lipm => "lipm",
-            ModelKind::Tmipm => "tmipm",
-            ModelKind::Mmipm => "mmipm",
-            ModelKind::Lippfm => "lippfm",
-            ModelKind::Elippfm => "elippfm",
-        }
-    }
-
-    /// The paper's name, also the FMU model identifier.
-    pub fn display_name(self) -> &'static str {
-        match self {
-            ModelKind::Ip => "IP",
-            ModelKind::Lipm => "LIPM",
-            ModelKind::Tmipm => "TMIPM",
-            ModelKind::Mmipm => "MMIPM",
-            ModelKind::Lippfm => "LIPPFM",
-            ModelKind::Elippfm => "ELIPPFM",
-        }
-    }
-
-    /// Which actuators the model has.
-    pub fn capabilities(self) -> Capabilities {
-        match self {
-            ModelKind::Lippfm => Capabilities {
-                flywheel: true,
-                height: false,
-            },
-            ModelKind::Elippfm => Capabilities {
-                flywheel: true,
-                height: true,
-            },
-            _ => Capabilities {
-                flywheel: false,
-                height: false,
-            },
-        }
-    }
-}
-
-impl fmt::Display for ModelKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.display_name())
-    }
-}
-
-/// An unknown model name on the command line or in a file.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown model `{0}`; expected one of ip, lipm, tmipm, mmipm, lippfm, elippfm")]
-pub struct UnknownModel(pub String);
-
-impl FromStr for ModelKind {
-    type Err = UnknownModel;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let lower = s.trim().to_ascii_lowercase();
-        ModelKind::ALL
-            .into_iter()
-            .find(|k| k.name() == lower)
-            .ok_or_else(|| UnknownModel(s.to_string()))
-    }
-}
 
 /// Actuators beyond the ankle (every model has a CoP input).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -122,6 +25,24 @@ pub struct Capabilities {
     pub flywheel: bool,
     /// Has a vertical COM acceleration input and height states.
     pub height: bool,
+}
+
+impl Capabilities {
+    /// The ankle only.
+    pub const NONE: Capabilities = Capabilities {
+        flywheel: false,
+        height: false,
+    };
+    /// Ankle and flywheel (hip).
+    pub const FLYWHEEL: Capabilities = Capabilities {
+        flywheel: true,
+        height: false,
+    };
+    /// Ankle, flywheel (hip) and vertical COM acceleration (height).
+    pub const FLYWHEEL_AND_HEIGHT: Capabilities = Capabilities {
+        flywheel: true,
+        height: true,
+    };
 }
 
 /// Inputs of every model; inputs a model lacks are ignored by it.
@@ -192,7 +113,7 @@ pub struct StateLayout {
     pub height: Option<usize>,
 }
 
-/// Behaviour shared by the six models. Implementors are plain data (parameters only).
+/// Behaviour shared by every model. Implementors are plain data (parameters only).
 pub trait BalanceModel {
     /// The state variables, in state-vector order.
     fn states(&self) -> &'static [StateVar];
@@ -208,82 +129,44 @@ pub trait BalanceModel {
     fn outputs(&self, s: &State, u: &Input) -> Outputs;
     /// The LIPM-equivalent frequency, offset and mass.
     fn lipm(&self) -> LipmEquivalent;
-}
-
-/// One of the six models with its parameters: static dispatch over the shared interface.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Model {
-    /// See [`Ip`].
-    Ip(Ip),
-    /// See [`Lipm`].
-    Lipm(Lipm),
-    /// See [`Tmipm`].
-    Tmipm(Tmipm),
-    /// See [`Mmipm`].
-    Mmipm(Mmipm),
-    /// See [`Lippfm`].
-    Lippfm(Lippfm),
-    /// See [`Elippfm`].
-    Elippfm(Elippfm),
-}
-
-macro_rules! dispatch {
-    ($self:ident, $m:ident => $e:expr) => {
-        match $self {
-            Model::Ip($m) => $e,
-            Model::Lipm($m) => $e,
-            Model::Tmipm($m) => $e,
-            Model::Mmipm($m) => $e,
-            Model::Lippfm($m) => $e,
-            Model::Elippfm($m) => $e,
-        }
-    };
-}
-
-impl Model {
-    /// Builds a model from validated parameters.
-    pub fn new(kind: ModelKind, p: &Params) -> Result<Self, ParamError> {
-        p.validate()?;
-        Ok(match kind {
-            ModelKind::Ip => Model::Ip(Ip::new(p)),
-            ModelKind::Lipm => Model::Lipm(Lipm::new(p)),
-            ModelKind::Tmipm => Model::Tmipm(Tmipm::new(p)),
-            ModelKind::Mmipm => Model::Mmipm(Mmipm::new(p)),
-            ModelKind::Lippfm => Model::Lippfm(Lippfm::new(p)),
-            ModelKind::Elippfm => Model::Elippfm(Elippfm::new(p)),
-        })
-    }
-
-    /// Which model this is.
-    pub fn kind(&self) -> ModelKind {
-        match self {
-            Model::Ip(_) => ModelKind::Ip,
-            Model::Lipm(_) => ModelKind::Lipm,
-            Model::Tmipm(_) => ModelKind::Tmipm,
-            Model::Mmipm(_) => ModelKind::Mmipm,
-            Model::Lippfm(_) => ModelKind::Lippfm,
-            Model::Elippfm(_) => ModelKind::Elippfm,
-        }
+    /// Inertia in kg m^2 that hip torque accelerates, as capture-point theory (Pratt's flywheel
+    /// widening) sees it; 0 without a flywheel.
+    fn hip_inertia(&self) -> f64 {
+        0.0
     }
 }
 
-impl BalanceModel for Model {
-    fn states(&self) -> &'static [StateVar] {
-        dispatch!(self, m => m.states())
-    }
-    fn layout(&self) -> StateLayout {
-        dispatch!(self, m => m.layout())
-    }
-    fn initial_state(&self, x0: f64, xd0: f64) -> State {
-        dispatch!(self, m => m.initial_state(x0, xd0))
-    }
-    fn derivative(&self, s: &State, u: &Input) -> State {
-        dispatch!(self, m => m.derivative(s, u))
-    }
-    fn outputs(&self, s: &State, u: &Input) -> Outputs {
-        dispatch!(self, m => m.outputs(s, u))
-    }
-    fn lipm(&self) -> LipmEquivalent {
-        dispatch!(self, m => m.lipm())
-    }
+/// What the registry records about a model beside its equations. Every fact here is stated once,
+/// in the model's own file, and read by parsing, help and error texts, FMU descriptions, the
+/// study's theory, the fall monitor, the walking engine and saved states.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModelInfo {
+    /// Short lower-case name for the command line and file names (`lipm`).
+    pub name: &'static str,
+    /// The paper's name, also the FMU model identifier, so a C identifier (`LIPM`).
+    pub display_name: &'static str,
+    /// One line: what the model is and whose (the FMU's `description`).
+    pub summary: &'static str,
+    /// Actuators beyond the ankle.
+    pub capabilities: Capabilities,
+    /// The model's number in saved FMU states: part of a file format, never renumbered or
+    /// reused. The paper's models are 0-5; 6 is the walking engine's unit tag.
+    pub tag: u8,
+    /// The capture point of the outputs is exact (linear dynamics). When false it is a
+    /// linearisation: the study's ankle band is an approximation and the fall monitor gives the
+    /// capture point [`crate::run::NONLINEAR_REACH_MARGIN`] more room before declaring a fall.
+    pub linear: bool,
+    /// The flywheel angle is a hip angle relative to the pendulum (the Enhanced LIPPFM): without
+    /// the hip strategy a servo must lock it, and Pratt's widening (derived for an absolute
+    /// flywheel) is only an approximation.
+    pub relative_hip: bool,
+}
+
+/// A model type the registry can list: its descriptor and its constructor. Implemented in the
+/// model's own file.
+pub trait RegisteredModel: BalanceModel + Copy {
+    /// The descriptor.
+    const INFO: ModelInfo;
+    /// The model with its parameters taken from a validated table.
+    fn from_params(p: &Params) -> Self;
 }

@@ -22,12 +22,18 @@
 use serde::Serialize;
 
 use crate::integrate::{rk4, split_interval};
-use crate::model::{BalanceModel, Input, Model, ModelKind, Outputs, State};
+use crate::model::{BalanceModel, Input, Outputs, State};
+use crate::models::{Model, ModelKind};
 use crate::params::{ParamError, Params};
 use crate::strategy::{balance, StrategyError, StrategySet};
 
 /// State components smaller than this (in SI units) are set to zero after every step.
 pub const FLUSH_BELOW: f64 = 1e-150;
+
+/// Extra room in m the fall monitor gives the capture point of a nonlinear model
+/// ([`crate::model::ModelInfo::linear`] false) beyond what the actuators can reach: its capture
+/// point is only the linearised one.
+pub const NONLINEAR_REACH_MARGIN: f64 = 0.05;
 
 /// Who drives the model's inputs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -395,8 +401,8 @@ impl Simulator {
         if height && caps.height {
             margin += 0.01;
         }
-        if self.model.kind() == ModelKind::Ip {
-            margin += 0.05;
+        if !self.model.kind().info().linear {
+            margin += NONLINEAR_REACH_MARGIN;
         }
         margin
     }

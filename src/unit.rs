@@ -19,7 +19,7 @@ pub use model::{
 };
 pub use telemetry::{telemetry_variables, TelemetryField, TelemetrySettings};
 
-use crate::model::ModelKind;
+use crate::models::ModelKind;
 
 /// Who sets or reads a variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -177,16 +177,20 @@ pub enum UnitKind {
 }
 
 impl UnitKind {
-    /// Every unit kind: the six models in [`ModelKind::ALL`] order, then the walking engine.
-    pub const ALL: [UnitKind; 7] = [
-        UnitKind::Model(ModelKind::Ip),
-        UnitKind::Model(ModelKind::Lipm),
-        UnitKind::Model(ModelKind::Tmipm),
-        UnitKind::Model(ModelKind::Mmipm),
-        UnitKind::Model(ModelKind::Lippfm),
-        UnitKind::Model(ModelKind::Elippfm),
-        UnitKind::WalkingEngine,
-    ];
+    /// Every unit kind: the models in [`ModelKind::ALL`] order, then the walking engine.
+    pub const ALL: [UnitKind; ModelKind::COUNT + 1] = {
+        let mut all = [UnitKind::WalkingEngine; ModelKind::COUNT + 1];
+        let mut i = 0;
+        while i < ModelKind::COUNT {
+            all[i] = UnitKind::Model(ModelKind::ALL[i]);
+            i += 1;
+        }
+        all
+    };
+
+    /// The walking engine's tag in saved states (models carry their own,
+    /// [`crate::model::ModelInfo::tag`]).
+    pub const ENGINE_TAG: u8 = 6;
 
     /// The FMI model identifier (also the .fmu and binary file name).
     pub fn identifier(self) -> &'static str {
@@ -196,14 +200,18 @@ impl UnitKind {
         }
     }
 
-    /// A small stable number for serialized states (models 0..5, the engine 6).
+    /// A small stable number for serialized states: the model's registered tag, or
+    /// [`UnitKind::ENGINE_TAG`].
     pub fn tag(self) -> u8 {
-        UnitKind::ALL.iter().position(|k| *k == self).unwrap_or(0) as u8
+        match self {
+            UnitKind::Model(k) => k.info().tag,
+            UnitKind::WalkingEngine => UnitKind::ENGINE_TAG,
+        }
     }
 
     /// The kind with tag `tag`.
     pub fn from_tag(tag: u8) -> Option<UnitKind> {
-        UnitKind::ALL.get(usize::from(tag)).copied()
+        UnitKind::ALL.into_iter().find(|k| k.tag() == tag)
     }
 }
 

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use ipm::cosim::{run_system, SystemSpec};
-use ipm::model::ModelKind;
+use ipm::models::ModelKind;
 use ipm::unit::{model_variables, Causality, ModelUnit, Start};
 
 fn fmu_dir() -> &'static Path {

@@ -13,7 +13,7 @@ use std::sync::OnceLock;
 
 use ipm::cosim::{run_system, SystemSpec};
 use ipm::engine::{Command, EngineConfig, PlantKind, PlantState, Step, WalkingEngine};
-use ipm::model::ModelKind;
+use ipm::models::ModelKind;
 use ipm::params::Params;
 use ipm::unit::ModelUnit;
 

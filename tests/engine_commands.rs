@@ -170,7 +170,7 @@ fn all_finite(o: &EngineOutputs, c: &PlantCommand) -> bool {
 #[test]
 fn random_command_sequences_never_produce_nan() {
     let mut rng = Rng(0x5EED_1234_ABCD_0001);
-    let models = ipm::model::ModelKind::ALL;
+    let models = ipm::models::ModelKind::ALL;
     let mut fallen = 0;
     for seq in 0..3000 {
         let cfg = EngineConfig {

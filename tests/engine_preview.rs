@@ -7,7 +7,8 @@ use ipm::engine::preview::{augmented, dare_residual, PreviewAxis, PreviewDesign,
 use ipm::engine::support::Vec2;
 use ipm::engine::zmp::reference;
 use ipm::integrate::rk4;
-use ipm::model::{BalanceModel, Input, Model, ModelKind};
+use ipm::model::{BalanceModel, Input};
+use ipm::models::{Model, ModelKind};
 use ipm::params::Params;
 
 fn design(dt: f64) -> PreviewDesign {

@@ -4,7 +4,7 @@
 
 use ipm::engine::plant::InternalPlant;
 use ipm::engine::*;
-use ipm::model::Model;
+use ipm::models::Model;
 use ipm::params::Params;
 
 const W: f64 = 0.10; // nominal foot separation (EngineConfig default)

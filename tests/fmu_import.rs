@@ -15,7 +15,7 @@ use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
 use fmi::fmi2::Fmi2Error;
 use fmi::traits::FmiStatus;
 use ipm::engine::unit::EngineUnit;
-use ipm::model::ModelKind;
+use ipm::models::ModelKind;
 use ipm::unit::{
     model_variables, Binding, Causality, InputField, ModelUnit, Start, Unit, UnitKind, VarType,
     Variable,

@@ -1,7 +1,8 @@
 //! Physics checks against closed forms and model reductions, never against our own output.
 
 use ipm::capture::{flywheel_widening, lipm_closed_form, orbital_energy};
-use ipm::model::{BalanceModel, Input, Model, ModelKind};
+use ipm::model::{BalanceModel, Input};
+use ipm::models::{Model, ModelKind};
 use ipm::params::Params;
 use ipm::run::{Control, Simulator};
 use ipm::strategy::StrategySet;

@@ -51,5 +51,10 @@ if [ $rc -eq 5 ]; then
   echo "pytest collected no tests: treating as failure"
   exit 1
 fi
+
+# After the Python benches: this rebuilds the ipm binary and the FMU library with the test-only
+# model (docs/adding-a-model.md), which the benches must not load.
+step "cargo test with the test-only model in the registry"
+cargo test --release -p ipm --features test-model --test registry --test fmu_import
 step "done"
 exit $rc

@@ -8,7 +8,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use ipm::model::ModelKind;
+use ipm::models::ModelKind;
 use ipm::params::Params;
 use ipm::run::{run_case, Observer, Sample};
 use ipm::strategy::StrategySet;

@@ -16,7 +16,7 @@ use std::path::PathBuf;
 use criterion::{criterion_group, criterion_main, Criterion};
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common};
-use ipm::model::ModelKind;
+use ipm::models::ModelKind;
 use ipm::unit::ModelUnit;
 use ipm_fmu::exports::*;
 use ipm_fmu::types::*;

@@ -734,7 +734,7 @@ fn unknown_state(handle: usize) -> Failure {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use ipm::model::ModelKind;
+    use ipm::models::ModelKind;
     use ipm::unit::{Binding, OutputField};
 
     /// A co-simulation instance of `kind` named `name`, without logger (tests only).

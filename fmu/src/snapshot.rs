@@ -143,7 +143,7 @@ impl Snapshots {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ipm::model::ModelKind;
+    use ipm::models::ModelKind;
     use ipm::unit::{ModelUnit, UnitKind};
 
     fn model(kind: ModelKind) -> AnyUnit {

@@ -224,7 +224,7 @@ mod tests {
     use std::sync::{Arc, Mutex};
     use std::time::{Duration, Instant};
 
-    use ipm::model::ModelKind;
+    use ipm::models::ModelKind;
     use ipm::telemetry::format::{decode, Message};
     use ipm::telemetry::{Role, TelemetrySession, ZenohOptions};
     use ipm::unit::telemetry::TELEMETRY_VR;

@@ -150,7 +150,7 @@ pub fn decode(bytes: &[u8], guid: &[u8; 32], template: &AnyUnit) -> Result<RunSt
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ipm::model::ModelKind;
+    use ipm::models::ModelKind;
 
     fn stepped(kind: UnitKind) -> RunState {
         let mut unit = AnyUnit::new(kind);

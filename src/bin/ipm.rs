@@ -7,7 +7,7 @@ use std::time::Instant;
 use clap::{Args, Parser, Subcommand};
 use tracing::info;
 
-use ipm::model::ModelKind;
+use ipm::models::ModelKind;
 use ipm::params::{Params, PARAMS};
 use ipm::strategy::StrategySet;
 use ipm::study::{self, Axis, Grid, StudyConfig};
@@ -71,11 +71,11 @@ enum Command {
 
 #[derive(Args, Clone)]
 struct StudyArgs {
-    /// Models to run (comma separated): ip, lipm, tmipm, mmipm, lippfm, elippfm.
+    /// Models to run (comma separated; the default lists every model).
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "ip,lipm,tmipm,mmipm,lippfm,elippfm"
+        default_values_t = ModelKind::ALL.map(|k| k.name().to_string())
     )]
     models: Vec<String>,
     /// Strategy sets (comma separated, e.g. ankle,ankle+hip); default: every set each model has.

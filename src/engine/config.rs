@@ -7,7 +7,7 @@
 use super::estimator::EstimatorConfig;
 use super::footsteps::{Step, StepLimits};
 use super::recovery::RecoverySet;
-use crate::model::ModelKind;
+use crate::models::ModelKind;
 use crate::params::Params;
 
 /// Where the plant lives.

@@ -24,7 +24,8 @@ use super::state_machine::{PhaseDurations, StateMachine, Transition, WalkState};
 use super::support::{Foot, FootShape, SupportPolygon, Vec2};
 use super::swing::SwingTrajectory;
 use super::zmp::{TimelineInput, ZmpTimeline};
-use crate::model::{BalanceModel, Input, Model, ModelKind, State};
+use crate::model::{BalanceModel, Input, State};
+use crate::models::Model;
 use crate::params::Params;
 
 /// A command to the walking engine.
@@ -215,7 +216,7 @@ impl WalkingController {
             omega,
             mass: lipm.mass,
             hip_accel,
-            hip_lock: config.model == ModelKind::Elippfm,
+            hip_lock: config.model.info().relative_hip,
             sm: StateMachine {
                 origin: t0,
                 ..StateMachine::default()

@@ -25,7 +25,7 @@ use super::state_machine::WalkState;
 use super::support::Vec2;
 use super::wire::WireError;
 use crate::integrate::split_interval;
-use crate::model::Model;
+use crate::models::Model;
 use crate::params::{ParamError, Params};
 
 /// Why the engine refused something.

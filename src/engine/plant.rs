@@ -14,7 +14,8 @@
 //! The engine can instead take its plant from outside ([`PlantState`] in, [`PlantCommand`] out).
 
 use crate::integrate::rk4;
-use crate::model::{BalanceModel, Input, Model, State};
+use crate::model::{BalanceModel, Input, State};
+use crate::models::Model;
 
 /// The plant's COM and flywheel state, world frame (what a controller measures).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -27,7 +27,7 @@ use super::engine::{EngineError, EngineOutputs, WalkingEngine};
 use super::footsteps::Step;
 use super::plant::PlantState;
 use super::recovery::RecoverySet;
-use crate::model::ModelKind;
+use crate::models::ModelKind;
 use crate::params::{ParamError, Params, PARAMS};
 use crate::unit::telemetry::{telemetry_variables, TelemetryField};
 use crate::unit::{
@@ -385,7 +385,10 @@ pub fn engine_variables() -> Vec<EngineVariable> {
         Fixed,
         Start::String(Some("lippfm")),
         "",
-        "robot model of the controller and of the simulated plant: ip, lipm, tmipm, mmipm, lippfm, elippfm".into(),
+        format!(
+            "robot model of the controller and of the simulated plant: {}",
+            ModelKind::name_list(", ", ", ")
+        ),
         EngineBinding::Model,
     ));
     v.push(row(
@@ -795,7 +798,7 @@ pub enum EngineUnitError {
         /// Value (text).
         value: String,
         /// What is allowed.
-        allowed: &'static str,
+        allowed: std::borrow::Cow<'static, str>,
     },
     /// Bad core parameter.
     #[error(transparent)]
@@ -1170,7 +1173,7 @@ impl EngineUnit {
             return Err(EngineUnitError::BadValue {
                 name: var.name.clone(),
                 value: value.to_string(),
-                allowed: "a finite number",
+                allowed: "a finite number".into(),
             });
         }
         let (binding, causality) = (var.binding, var.causality);
@@ -1203,7 +1206,7 @@ impl EngineUnit {
                 let seed = u64::try_from(value).map_err(|_| EngineUnitError::BadValue {
                     name: var.name.clone(),
                     value: value.to_string(),
-                    allowed: "a non-negative integer",
+                    allowed: "a non-negative integer".into(),
                 })?;
                 self.config.noise_seed = seed;
             }
@@ -1284,16 +1287,16 @@ impl EngineUnit {
     ) -> Result<(), EngineUnitError> {
         let var = self.find(VarType::String, vr)?;
         Self::check_settable(var, initialized)?;
-        let bad = |allowed| EngineUnitError::BadValue {
+        let bad = |allowed: &str| EngineUnitError::BadValue {
             name: var.name.clone(),
             value: value.to_string(),
-            allowed,
+            allowed: allowed.to_string().into(),
         };
         match var.binding {
             EngineBinding::Model => {
                 self.config.model = value
                     .parse::<ModelKind>()
-                    .map_err(|_| bad("ip, lipm, tmipm, mmipm, lippfm or elippfm"))?;
+                    .map_err(|_| bad(&ModelKind::name_list(", ", " or ")))?;
             }
             EngineBinding::Recovery => {
                 self.config.recovery = RecoverySet::parse(value)

@@ -18,7 +18,8 @@ use super::recovery::{RecoverySet, Strategy, StrategyEvent};
 use super::state_machine::{StateMachine, WalkState};
 use super::support::{Foot, Vec2};
 use super::swing::{Quintic, SwingTrajectory};
-use crate::model::{Input, Model, ModelKind, State, MAX_STATES};
+use crate::model::{Input, State, MAX_STATES};
+use crate::models::{Model, ModelKind};
 use crate::params::{Params, PARAMS};
 use std::sync::Arc;
 
@@ -201,14 +202,14 @@ wire_enum!(WalkState {
 });
 wire_enum!(Strategy { Strategy::None = 0, Strategy::Ankle = 1, Strategy::Hip = 2, Strategy::Step = 3 });
 wire_enum!(PlantKind { PlantKind::Internal = 0, PlantKind::External = 1 });
-wire_enum!(ModelKind {
-    ModelKind::Ip = 0,
-    ModelKind::Lipm = 1,
-    ModelKind::Tmipm = 2,
-    ModelKind::Mmipm = 3,
-    ModelKind::Lippfm = 4,
-    ModelKind::Elippfm = 5,
-});
+impl Wire for ModelKind {
+    fn put(&self, out: &mut Vec<u8>) {
+        out.push(self.info().tag);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        ModelKind::from_tag(u8::take(r)?).ok_or(WireError::Invalid("ModelKind"))
+    }
+}
 
 wire_struct!(Vec2 { x, y });
 wire_struct!(Foothold { foot, pos });

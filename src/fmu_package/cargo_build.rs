@@ -24,6 +24,8 @@ pub fn build_library() -> Result<PathBuf, PackageError> {
             "--lib",
             "--message-format=json-render-diagnostics",
         ])
+        // The library serves the same registry as this build of the packager.
+        .args(cfg!(feature = "test-model").then_some("--features=ipm/test-model"))
         .arg("--manifest-path")
         .arg(&manifest)
         .stdout(Stdio::piped())

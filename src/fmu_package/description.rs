@@ -10,7 +10,6 @@ use std::fmt::Write as _;
 
 use super::units;
 use crate::engine::unit::engine_variables;
-use crate::model::ModelKind;
 use crate::unit::{model_variables, Causality, Initial, Start, UnitKind, Variability, Variable};
 
 /// The fixed `generationDateAndTime` (no wall-clock time, so the XML and its GUID are
@@ -50,24 +49,6 @@ pub const DEFAULT_STOP_TIME: f64 = 5.0;
 pub const ENGINE_STOP_TIME: f64 = 10.0;
 /// `DefaultExperiment`: communication step, s (the internal RK4 step).
 pub const DEFAULT_STEP_SIZE: f64 = 0.001;
-
-/// One-line description of each model for the `description` attribute.
-fn model_summary(kind: ModelKind) -> &'static str {
-    match kind {
-        ModelKind::Ip => "Nonlinear inverted pendulum of fixed length on a foot (Hemami 1977)",
-        ModelKind::Lipm => "Linear inverted pendulum (Kajita 1991)",
-        ModelKind::Tmipm => {
-            "Two-mass inverted pendulum: main mass plus the swing leg (Albert 2003)"
-        }
-        ModelKind::Mmipm => {
-            "Multiple-mass inverted pendulum: thigh, shin and foot of the swing leg (Albert 2003)"
-        }
-        ModelKind::Lippfm => "Linear inverted pendulum plus flywheel (Pratt 2006)",
-        ModelKind::Elippfm => {
-            "Enhanced LIPPFM: pendulum with mass and inertia, flywheel on top (Kasaei 2017)"
-        }
-    }
-}
 
 /// Escapes text for an XML attribute value.
 fn escape(text: &str) -> String {
@@ -118,7 +99,7 @@ fn initial(i: Initial) -> Option<&'static str> {
 /// The `description` attribute of a unit's FMU.
 fn unit_summary(kind: UnitKind) -> String {
     match kind {
-        UnitKind::Model(k) => format!("{}: push-recovery balance model with a capture-point controller (ankle, hip, height strategies) or external inputs", model_summary(k)),
+        UnitKind::Model(k) => format!("{}: push-recovery balance model with a capture-point controller (ankle, hip, height strategies) or external inputs", k.info().summary),
         UnitKind::WalkingEngine => "Hierarchical walking engine: state machine, footstep planner, Eq. 3 ZMP reference, preview control, swing feet, IK, ankle/hip/step push recovery; simulates one of the six balance models per axis or drives an external plant (plant.* in, cmd.* out)".into(),
     }
 }
@@ -329,6 +310,7 @@ fn write_structure<B>(x: &mut String, vars: &[Variable<B>]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::models::ModelKind;
 
     fn attr<'a>(xml: &'a str, element_start: &str, name: &str) -> Option<&'a str> {
         let at = xml.find(element_start)?;

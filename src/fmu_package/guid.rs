@@ -5,7 +5,7 @@
 use sha2::{Digest, Sha256};
 
 use super::description;
-use crate::model::ModelKind;
+use crate::models::ModelKind;
 use crate::unit::UnitKind;
 
 /// What stands in the `guid` attribute while the description is hashed.

@@ -147,7 +147,7 @@ pub fn lookup(symbol: &str) -> Option<(BaseUnit, &'static [DisplayUnit])> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::ModelKind;
+    use crate::models::ModelKind;
     use crate::unit::model_variables;
 
     #[test]

@@ -17,7 +17,10 @@
 //! With zdd = 0 the COM `x = mu theta_a/(m + M)` obeys `xdd = omega^2 (x - CMP)`,
 //! `omega^2 = mu g / gamma`, `CMP = p + tau_w/((m + M) g)`: a LIPPF with its own omega.
 
-use crate::model::{BalanceModel, Input, LipmEquivalent, Outputs, State, StateLayout, StateVar};
+use crate::model::{
+    BalanceModel, Capabilities, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel, State,
+    StateLayout, StateVar,
+};
 use crate::params::Params;
 
 /// Enhanced LIPPFM parameters.
@@ -112,6 +115,21 @@ impl Elippfm {
     }
 }
 
+impl RegisteredModel for Elippfm {
+    const INFO: ModelInfo = ModelInfo {
+        name: "elippfm",
+        display_name: "ELIPPFM",
+        summary: "Enhanced LIPPFM: pendulum with mass and inertia, flywheel on top (Kasaei 2017)",
+        capabilities: Capabilities::FLYWHEEL_AND_HEIGHT,
+        tag: 5,
+        linear: true,
+        relative_hip: true,
+    };
+    fn from_params(p: &Params) -> Self {
+        Self::new(p)
+    }
+}
+
 impl BalanceModel for Elippfm {
     fn states(&self) -> &'static [StateVar] {
         STATES
@@ -165,5 +183,8 @@ impl BalanceModel for Elippfm {
             omega_locked,
             mass: self.mass(),
         }
+    }
+    fn hip_inertia(&self) -> f64 {
+        1.0 / (1.0 / self.i_w + 1.0 / self.gamma())
     }
 }

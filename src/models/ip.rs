@@ -7,7 +7,10 @@
 //! At small angles this is the LIPM with `Z_c = L`. State `[theta, theta_dot]`; the capture point
 //! uses the linearised `omega = sqrt(g/L)` (it is exact only at small angles).
 
-use crate::model::{BalanceModel, Input, LipmEquivalent, Outputs, State, StateVar};
+use crate::model::{
+    BalanceModel, Capabilities, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel, State,
+    StateVar,
+};
 use crate::params::Params;
 
 /// IP parameters.
@@ -46,6 +49,21 @@ impl Ip {
 
     fn omega(&self) -> f64 {
         (self.g / self.length).sqrt()
+    }
+}
+
+impl RegisteredModel for Ip {
+    const INFO: ModelInfo = ModelInfo {
+        name: "ip",
+        display_name: "IP",
+        summary: "Nonlinear inverted pendulum of fixed length on a foot (Hemami 1977)",
+        capabilities: Capabilities::NONE,
+        tag: 0,
+        linear: false,
+        relative_hip: false,
+    };
+    fn from_params(p: &Params) -> Self {
+        Self::new(p)
     }
 }
 

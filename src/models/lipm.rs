@@ -3,7 +3,10 @@
 //! Moment balance about the CoP with `zdd = 0`: `xdd = omega^2 (x - p) + F/m`, `omega = sqrt(g/Z_c)`
 //! (Eqs. 4-5 of the paper, correct as printed). State `[x, xdot]`.
 
-use crate::model::{BalanceModel, Input, LipmEquivalent, Outputs, State, StateVar};
+use crate::model::{
+    BalanceModel, Capabilities, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel, State,
+    StateVar,
+};
 use crate::params::Params;
 
 /// LIPM parameters.
@@ -43,6 +46,21 @@ impl Lipm {
     /// Natural frequency `sqrt(g/Z_c)` in 1/s.
     pub fn omega(&self) -> f64 {
         (self.g / self.zc).sqrt()
+    }
+}
+
+impl RegisteredModel for Lipm {
+    const INFO: ModelInfo = ModelInfo {
+        name: "lipm",
+        display_name: "LIPM",
+        summary: "Linear inverted pendulum (Kajita 1991)",
+        capabilities: Capabilities::NONE,
+        tag: 1,
+        linear: true,
+        relative_hip: false,
+    };
+    fn from_params(p: &Params) -> Self {
+        Self::new(p)
     }
 }
 

@@ -7,7 +7,10 @@
 //! `xdd = omega^2 (x - CMP)` with `CMP = p + tau_w/(m g)`. State `[x, xdot, theta, theta_dot]`,
 //! theta measured from the vertical.
 
-use crate::model::{BalanceModel, Input, LipmEquivalent, Outputs, State, StateLayout, StateVar};
+use crate::model::{
+    BalanceModel, Capabilities, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel, State,
+    StateLayout, StateVar,
+};
 use crate::params::Params;
 
 /// LIPPFM parameters.
@@ -63,6 +66,21 @@ impl Lippfm {
     }
 }
 
+impl RegisteredModel for Lippfm {
+    const INFO: ModelInfo = ModelInfo {
+        name: "lippfm",
+        display_name: "LIPPFM",
+        summary: "Linear inverted pendulum plus flywheel (Pratt 2006)",
+        capabilities: Capabilities::FLYWHEEL,
+        tag: 4,
+        linear: true,
+        relative_hip: false,
+    };
+    fn from_params(p: &Params) -> Self {
+        Self::new(p)
+    }
+}
+
 impl BalanceModel for Lippfm {
     fn states(&self) -> &'static [StateVar] {
         STATES
@@ -107,5 +125,8 @@ impl BalanceModel for Lippfm {
             omega_locked: self.omega(),
             mass: self.mass,
         }
+    }
+    fn hip_inertia(&self) -> f64 {
+        self.inertia
     }
 }

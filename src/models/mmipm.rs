@@ -6,7 +6,10 @@
 //! through the kinematics, on x_c, so the equation is solved for `xdd_c` with that coupling.
 
 use super::leg::{HeldLegPendulum, STATES};
-use crate::model::{BalanceModel, Input, LipmEquivalent, Outputs, State, StateVar};
+use crate::model::{
+    BalanceModel, Capabilities, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel, State,
+    StateVar,
+};
 use crate::params::Params;
 
 /// MMIPM: main mass plus thigh, shin and foot of the held swing leg.
@@ -28,6 +31,22 @@ impl Mmipm {
         Self {
             body: HeldLegPendulum::new(p, &[thigh, shin, foot]),
         }
+    }
+}
+
+impl RegisteredModel for Mmipm {
+    const INFO: ModelInfo = ModelInfo {
+        name: "mmipm",
+        display_name: "MMIPM",
+        summary:
+            "Multiple-mass inverted pendulum: thigh, shin and foot of the swing leg (Albert 2003)",
+        capabilities: Capabilities::NONE,
+        tag: 3,
+        linear: true,
+        relative_hip: false,
+    };
+    fn from_params(p: &Params) -> Self {
+        Self::new(p)
     }
 }
 

@@ -9,7 +9,10 @@
 //! coupling. `m_s -> 0` gives the LIPM back.
 
 use super::leg::{HeldLegPendulum, STATES};
-use crate::model::{BalanceModel, Input, LipmEquivalent, Outputs, State, StateVar};
+use crate::model::{
+    BalanceModel, Capabilities, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel, State,
+    StateVar,
+};
 use crate::params::Params;
 
 /// TMIPM: main mass plus the swing-leg mass at the held swing ankle.
@@ -27,6 +30,21 @@ impl Tmipm {
         Self {
             body: HeldLegPendulum::new(p, &[swing]),
         }
+    }
+}
+
+impl RegisteredModel for Tmipm {
+    const INFO: ModelInfo = ModelInfo {
+        name: "tmipm",
+        display_name: "TMIPM",
+        summary: "Two-mass inverted pendulum: main mass plus the swing leg (Albert 2003)",
+        capabilities: Capabilities::NONE,
+        tag: 2,
+        linear: true,
+        relative_hip: false,
+    };
+    fn from_params(p: &Params) -> Self {
+        Self::new(p)
     }
 }
 

@@ -21,7 +21,8 @@
 //! Every output is saturated: `|tau_w| <= tau_max`, `|zdd| <= zdd_max`, CoP in the foot.
 
 use super::StrategySet;
-use crate::model::{BalanceModel, Input, Model, State};
+use crate::model::{BalanceModel, Input, State};
+use crate::models::Model;
 use crate::params::Params;
 
 /// Capture point in m: with the hip free (flywheel torque an input) the model's own, with the hip

@@ -6,7 +6,7 @@
 
 pub mod balance;
 
-use crate::model::ModelKind;
+use crate::models::ModelKind;
 use serde::Serialize;
 use std::fmt;
 use std::str::FromStr;

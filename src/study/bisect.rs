@@ -3,7 +3,7 @@
 use serde::Serialize;
 
 use super::theory::band;
-use crate::model::ModelKind;
+use crate::models::ModelKind;
 use crate::params::Params;
 use crate::run::{run_case, NoObserver, SetupError};
 use crate::strategy::StrategySet;

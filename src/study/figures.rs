@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use super::runner::{Combo, StudyResults};
 use super::summary::{decision_map, Decision};
 use super::theory::Band;
-use crate::model::ModelKind;
+use crate::models::ModelKind;
 
 /// A drawing failure, with the file it concerns.
 #[derive(Debug, thiserror::Error)]

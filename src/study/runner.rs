@@ -7,7 +7,7 @@ use serde::Serialize;
 use super::bisect::{max_recoverable_velocity, Bisection};
 use super::grid::Grid;
 use super::theory::{band, Band};
-use crate::model::ModelKind;
+use crate::models::ModelKind;
 use crate::params::{ParamError, Params};
 use crate::run::{run_case, NoObserver, Outcome, RunResult, SetupError};
 use crate::strategy::{StrategyError, StrategySet};

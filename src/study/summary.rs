@@ -3,7 +3,8 @@
 use std::fmt::Write as _;
 
 use super::runner::StudyResults;
-use crate::model::{BalanceModel, Model, ModelKind};
+use crate::model::BalanceModel;
+use crate::models::{Model, ModelKind};
 use crate::params::PARAMS;
 use crate::strategy::StrategySet;
 

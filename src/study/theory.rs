@@ -4,8 +4,8 @@
 use serde::Serialize;
 
 use crate::capture::flywheel_widening;
-use crate::model::{BalanceModel, Model, ModelKind};
-use crate::models::elippfm::Elippfm;
+use crate::model::BalanceModel;
+use crate::models::{Model, ModelKind};
 use crate::params::Params;
 use crate::strategy::{balance::holdable, StrategySet};
 
@@ -50,18 +50,13 @@ pub fn band(kind: ModelKind, set: StrategySet, p: &Params) -> Band {
     let (lo, hi) = holdable(p, set);
     let omega = if set.hip { l.omega } else { l.omega_locked };
     let widening = if set.ankle && set.hip && kind.capabilities().flywheel {
-        let inertia = match kind {
-            ModelKind::Elippfm => {
-                let e = Elippfm::new(p);
-                1.0 / (1.0 / e.i_w + 1.0 / e.gamma())
-            }
-            _ => p.flywheel_inertia,
-        };
+        let inertia = model.hip_inertia();
         flywheel_widening(p.tau_max, p.theta_max, inertia, l.mass, p.g, omega)
     } else {
         0.0
     };
-    let exact = kind != ModelKind::Ip && !set.height && !(set.hip && kind == ModelKind::Elippfm);
+    let info = kind.info();
+    let exact = info.linear && !set.height && !(set.hip && info.relative_hip);
     Band {
         omega,
         lo: lo - widening,

@@ -19,7 +19,7 @@ use super::session::TelemetrySession;
 use super::signals::{model_signals, unit_of, EventDetector};
 use super::sink::Sink;
 use super::TelemetryError;
-use crate::model::ModelKind;
+use crate::models::ModelKind;
 use crate::params::Params;
 use crate::run::{run_case, Observer, Sample};
 use crate::strategy::StrategySet;

@@ -2,7 +2,7 @@
 //! from the sample, and the events a sample sequence implies (push start/end, recovered,
 //! fallen).
 
-use crate::model::ModelKind;
+use crate::models::ModelKind;
 use crate::run::Sample;
 use crate::unit::{model_variables, Binding, InputField, OutputField};
 
@@ -45,8 +45,9 @@ pub const SAMPLE_SLOTS: usize = 16;
 /// Slot in [`sample_values`] of a signal name of a model's variable table (the NaN slot for
 /// any other name).
 pub fn sample_slot(name: &str) -> usize {
-    let slot = model_variables(ModelKind::Elippfm)
+    let slot = ModelKind::ALL
         .into_iter()
+        .flat_map(model_variables)
         .find(|v| v.name == name)
         .and_then(|v| match v.binding {
             Binding::Out(f) => Some(match f {

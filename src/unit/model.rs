@@ -14,7 +14,8 @@ use super::{
     find_variable, settable, Causality, Initial, Start, StepEnd, StepReport, Unit, UnitKind,
     VarType, Variability, Variable,
 };
-use crate::model::{BalanceModel, Input, ModelKind};
+use crate::model::{BalanceModel, Input};
+use crate::models::ModelKind;
 use crate::params::{ParamError, Params, PARAMS};
 use crate::run::{Control, FallReason, InputError, Outcome, SetupError, Simulator};
 use crate::strategy::StrategySet;
@@ -439,7 +440,7 @@ pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
             depends_on: Vec::new(),
         });
     }
-    let model = crate::model::Model::new(kind, &defaults).expect("default parameters are valid");
+    let model = crate::models::Model::new(kind, &defaults).expect("default parameters are valid");
     for (i, s) in model.states().iter().enumerate() {
         v.push(Variable {
             name: format!("state.{}", s.name),

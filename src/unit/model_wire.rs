@@ -5,12 +5,13 @@
 
 use super::codec::{Fail, Reader, Writer};
 use super::model::{parse_control, Binding, ModelUnit};
-use crate::model::{Model, ModelKind, MAX_STATES};
+use crate::model::MAX_STATES;
+use crate::models::{Model, ModelKind};
 use crate::run::{Control, FallReason, Monitor, Outcome, Simulator};
 use crate::strategy::{balance, StrategySet};
 
 fn kind_tag(kind: ModelKind) -> u8 {
-    ModelKind::ALL.iter().position(|k| *k == kind).unwrap_or(0) as u8
+    kind.info().tag
 }
 
 fn encode_simulator(w: &mut Writer, sim: &Simulator) {

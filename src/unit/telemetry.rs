@@ -355,7 +355,7 @@ mod tests {
                 .filter(|(n, ..)| n.starts_with("telemetry."))
                 .collect()
         };
-        for kind in crate::model::ModelKind::ALL {
+        for kind in crate::models::ModelKind::ALL {
             let got = model_variables(kind)
                 .into_iter()
                 .map(|v| (v.name.clone(), v.vr, v.var_type()))
@@ -367,7 +367,7 @@ mod tests {
             .map(|v| (v.name.clone(), v.vr, v.var_type()))
             .collect();
         assert_eq!(rows(got), want, "engine");
-        let mut u = ModelUnit::new(crate::model::ModelKind::Lipm);
+        let mut u = ModelUnit::new(crate::models::ModelKind::Lipm);
         let e = Unit::get_string(&u, TELEMETRY_VR).unwrap_err().to_string();
         assert!(e.contains("telemetry.endpoint"), "{e}");
         assert!(Unit::set_boolean(&mut u, TELEMETRY_VR, true, false).is_err());
