@@ -267,12 +267,23 @@ impl StepReport {
     };
 }
 
+/// A unit's state as pointer-free bytes that restore it exactly
+/// (`read_snapshot(write_snapshot(u)) == u`): implemented beside each unit's codec, which knows
+/// the unit's fields (the unit itself does not need to know its codec).
+pub trait Snapshot: Sized {
+    /// Appends the unit's configuration, inputs and simulation state as bytes.
+    fn write_snapshot(&self, out: &mut Vec<u8>);
+    /// A unit of this kind restored from [`Snapshot::write_snapshot`] bytes, every value
+    /// checked; `self` supplies the variable table.
+    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String>;
+}
+
 /// A simulation unit read and written by value reference: what an FMU instance runs.
 ///
 /// Values are accessed through the unit's variable table; `initialized` says whether
-/// initialisation has ended (fixed parameters are then frozen). Snapshots are pointer-free bytes
-/// that restore the unit exactly (`read_snapshot(write_snapshot(u)) == u`).
-pub trait Unit: Clone + PartialEq + std::fmt::Debug + Send + 'static {
+/// initialisation has ended (fixed parameters are then frozen). Its state saves and restores
+/// through [`Snapshot`].
+pub trait Unit: Snapshot + Clone + PartialEq + std::fmt::Debug + Send + 'static {
     /// What a table row is bound to.
     type Binding: Copy + PartialEq + std::fmt::Debug;
     /// Why a read or write was refused.
@@ -311,9 +322,4 @@ pub trait Unit: Clone + PartialEq + std::fmt::Debug + Send + 'static {
     fn do_step(&mut self, h: f64) -> Result<StepReport, Self::Error>;
     /// Back to the start values, not initialised.
     fn reset(&mut self);
-    /// Appends the unit's configuration, inputs and simulation state as bytes.
-    fn write_snapshot(&self, out: &mut Vec<u8>);
-    /// A unit of this kind restored from [`Unit::write_snapshot`] bytes, every value checked;
-    /// `self` supplies the variable table.
-    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String>;
 }

@@ -3,10 +3,10 @@
 //! forwards to the unit and turns its error into the [`Failure`] the boundary logs.
 
 use ipm::engine::unit::EngineUnit;
-use ipm::unit::{Causality, ModelUnit, StepReport, Unit, UnitKind, VarType};
+use ipm::unit::{Causality, ModelUnit, Snapshot, StepReport, Unit, UnitKind, VarType};
 
-use crate::instance::Failure;
-use crate::telemetry::{number, ParamMap};
+use crate::failure::Failure;
+use crate::json::{number, ParamMap};
 
 /// A model unit or the walking-engine unit (boxed: it is much larger).
 #[derive(Debug, Clone, PartialEq)]
@@ -166,7 +166,7 @@ impl AnyUnit {
     }
     /// See [`Unit::write_snapshot`].
     pub fn write_snapshot(&self, out: &mut Vec<u8>) {
-        each!(self, u => Unit::write_snapshot(u, out))
+        each!(self, u => Snapshot::write_snapshot(u, out))
     }
     /// A unit of this one's kind from snapshot bytes (see [`Unit::read_snapshot`]).
     pub fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String> {

@@ -43,10 +43,7 @@ pub enum Status {
     Discard,
 }
 
-/// A failed call: the message names what was wrong; the boundary logs it with the function name
-/// and returns `fmi2Error`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Failure(pub String);
+pub use crate::failure::Failure;
 
 /// Shorthand for a [`Failure`] with a formatted message.
 macro_rules! fail {

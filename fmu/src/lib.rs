@@ -23,7 +23,9 @@
 mod any_unit;
 mod boundary;
 pub mod exports;
+mod failure;
 mod instance;
+mod json;
 mod logger;
 mod machine;
 mod resource;

@@ -17,9 +17,10 @@ use ipm::telemetry::{
 };
 use ipm::unit::telemetry::TelemetrySettings;
 use ipm::unit::VarType;
-use serde_json::{Map, Value};
+use serde_json::Value;
 
 use crate::any_unit::AnyUnit;
+use crate::json::number;
 use crate::logger::Level;
 
 /// How long closing waits for queued samples to go out before it gives up (and counts them
@@ -210,14 +211,6 @@ pub fn report(prefix: &str, s: &PublisherStats) -> (Level, String) {
     };
     (level, text)
 }
-
-/// A JSON number, `null` if it is not finite (as the wire format writes them).
-pub fn number(x: f64) -> Value {
-    serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number)
-}
-
-/// The parameters of a unit as a JSON object (name -> value).
-pub type ParamMap = Map<String, Value>;
 
 #[cfg(test)]
 mod tests {

@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use super::com_analytic::bounded_capture_point;
 use super::config::EngineConfig;
-use super::engine::EngineError;
+use super::error::EngineError;
 use super::footsteps::{
     recovery_foothold, validate_step, ClampReport, Foothold, FootstepPlan, Step, StepLimits,
 };

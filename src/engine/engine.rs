@@ -14,47 +14,18 @@
 //! `fall_distance` from the support polygon, or a flywheel exceeds its angle limit. A fallen
 //! engine freezes (time still advances, nothing moves), so its outputs stay finite.
 
-use super::config::{ConfigError, EngineConfig, PlantKind};
+use super::config::{EngineConfig, PlantKind};
 use super::controller::{Command, ControllerOutputs, PendingCommands, WalkingController};
+use super::error::EngineError;
 use super::estimator::Estimator;
 use super::footsteps::{validate_step, ClampReport, Step};
 use super::plant::{InternalPlant, PlantCommand, PlantState};
-use super::preview::PreviewError;
 use super::recovery::Strategy;
 use super::state_machine::WalkState;
 use super::support::Vec2;
-use super::wire::WireError;
 use crate::integrate::split_interval;
 use crate::models::Model;
-use crate::params::{ParamError, Params};
-
-/// Why the engine refused something.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum EngineError {
-    /// Bad core parameters.
-    #[error(transparent)]
-    Param(#[from] ParamError),
-    /// Bad engine configuration.
-    #[error(transparent)]
-    Config(#[from] ConfigError),
-    /// The preview gains could not be designed.
-    #[error(transparent)]
-    Preview(#[from] PreviewError),
-    /// A non-finite input; it was ignored.
-    #[error("input `{name}` = {value} is not a finite number; ignored")]
-    NotFinite {
-        /// Input name.
-        name: &'static str,
-        /// Value given.
-        value: f64,
-    },
-    /// `set_plant_state` on an engine with an internal plant.
-    #[error("the engine simulates its own plant; configure PlantKind::External to set it")]
-    InternalPlant,
-    /// A snapshot that does not decode.
-    #[error(transparent)]
-    Snapshot(#[from] WireError),
-}
+use crate::params::Params;
 
 /// Everything the engine reports at its current time (world frame: x forward, y left, z up;
 /// m, m/s, rad, N m).

@@ -24,6 +24,7 @@ pub mod config;
 pub mod controller;
 #[allow(clippy::module_inception)]
 pub mod engine;
+pub mod error;
 pub mod estimator;
 pub mod footsteps;
 pub mod ik;
@@ -39,7 +40,8 @@ pub mod zmp;
 
 pub use config::{EngineConfig, PlantKind};
 pub use controller::{Command, ControllerOutputs, WalkingController};
-pub use engine::{EngineError, EngineOutputs, WalkingEngine};
+pub use engine::{EngineOutputs, WalkingEngine};
+pub use error::{EngineError, WireError};
 pub use footsteps::{ClampReport, Step};
 pub use plant::{PlantCommand, PlantState};
 pub use recovery::{RecoverySet, Strategy};

@@ -23,7 +23,8 @@ mod snapshot;
 
 use super::config::{ConfigError, EngineConfig, PlantKind};
 use super::controller::Command;
-use super::engine::{EngineError, EngineOutputs, WalkingEngine};
+use super::engine::{EngineOutputs, WalkingEngine};
+use super::error::EngineError;
 use super::footsteps::Step;
 use super::plant::PlantState;
 use super::recovery::RecoverySet;
@@ -1389,11 +1390,5 @@ impl Unit for EngineUnit {
             variables,
             ..Self::new()
         };
-    }
-    fn write_snapshot(&self, out: &mut Vec<u8>) {
-        snapshot::encode(self, out);
-    }
-    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String> {
-        snapshot::decode(bytes, self)
     }
 }

@@ -9,6 +9,7 @@
 use super::config::{EngineConfig, PlantKind};
 use super::controller::{ControllerOutputs, PendingCommands, WalkingController};
 use super::engine::{EngineOutputs, Plant, TickStart, WalkingEngine};
+pub use super::error::WireError;
 use super::estimator::{AxisFilter, Estimator, EstimatorConfig, XorShift64};
 use super::footsteps::{Clamp, ClampReport, Foothold, FootstepPlan, Step};
 use super::ik::LegJoints;
@@ -25,23 +26,6 @@ use std::sync::Arc;
 
 /// Magic and version at the start of every snapshot.
 const MAGIC: &[u8; 8] = b"IPMWALK\x01";
-
-/// A snapshot that cannot be decoded.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum WireError {
-    /// Not an engine snapshot of this format version.
-    #[error("not an ipm walking-engine snapshot (bad magic or version)")]
-    Magic,
-    /// The data ended early.
-    #[error("snapshot truncated")]
-    Truncated,
-    /// Bytes left over after the engine.
-    #[error("snapshot has {0} trailing bytes")]
-    Trailing(usize),
-    /// A value that does not decode (an unknown enum code, invalid parameters).
-    #[error("snapshot holds an invalid {0}")]
-    Invalid(&'static str),
-}
 
 /// Reads a snapshot front to back.
 #[derive(Debug)]

@@ -992,12 +992,6 @@ impl Unit for ModelUnit {
         let fresh = ModelUnit::new(self.kind);
         self.clone_from(&fresh);
     }
-    fn write_snapshot(&self, out: &mut Vec<u8>) {
-        super::model_wire::encode_unit(self, out);
-    }
-    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String> {
-        super::model_wire::decode_unit(bytes, self)
-    }
 }
 
 fn var_static_name(f: InputField) -> &'static str {

@@ -5,6 +5,7 @@
 
 use super::codec::{Fail, Reader, Writer};
 use super::model::{parse_control, Binding, ModelUnit};
+use super::Snapshot;
 use crate::model::MAX_STATES;
 use crate::models::{Model, ModelKind};
 use crate::run::{Control, FallReason, Monitor, Outcome, Simulator};
@@ -174,7 +175,16 @@ fn decode_simulator(r: &mut Reader<'_>, kind: ModelKind) -> Result<Simulator, Fa
 }
 
 /// Appends the unit's bytes.
-pub(super) fn encode_unit(unit: &ModelUnit, out: &mut Vec<u8>) {
+impl Snapshot for ModelUnit {
+    fn write_snapshot(&self, out: &mut Vec<u8>) {
+        encode_unit(self, out);
+    }
+    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String> {
+        decode_unit(bytes, self)
+    }
+}
+
+fn encode_unit(unit: &ModelUnit, out: &mut Vec<u8>) {
     let mut w = Writer(std::mem::take(out));
     w.u8(kind_tag(unit.kind));
     w.params(&unit.params);
@@ -195,7 +205,7 @@ pub(super) fn encode_unit(unit: &ModelUnit, out: &mut Vec<u8>) {
 }
 
 /// Reads a unit of `template`'s model from `bytes` (all of them).
-pub(super) fn decode_unit(bytes: &[u8], template: &ModelUnit) -> Result<ModelUnit, Fail> {
+fn decode_unit(bytes: &[u8], template: &ModelUnit) -> Result<ModelUnit, Fail> {
     let mut r = Reader::new(bytes);
     let kind = template.kind;
     let tag = r.u8("model")?;

@@ -9,9 +9,19 @@ use crate::engine::plant::PlantState;
 use crate::engine::wire::{Reader, Wire, WireError};
 use crate::engine::EngineConfig;
 use crate::params::Params;
+use crate::unit::Snapshot;
 
 /// Appends the unit's bytes.
-pub(super) fn encode(u: &EngineUnit, out: &mut Vec<u8>) {
+impl Snapshot for EngineUnit {
+    fn write_snapshot(&self, out: &mut Vec<u8>) {
+        encode(self, out);
+    }
+    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String> {
+        decode(bytes, self)
+    }
+}
+
+fn encode(u: &EngineUnit, out: &mut Vec<u8>) {
     u.params.put(out);
     u.config.put(out);
     u.stop_on_fall.put(out);
@@ -40,7 +50,7 @@ pub(super) fn encode(u: &EngineUnit, out: &mut Vec<u8>) {
 }
 
 /// Reads a unit from `bytes` (all of them); `template` supplies the variable table.
-pub(super) fn decode(bytes: &[u8], template: &EngineUnit) -> Result<EngineUnit, String> {
+fn decode(bytes: &[u8], template: &EngineUnit) -> Result<EngineUnit, String> {
     let mut r = Reader::new(bytes);
     let e = |what: &'static str| move |err: WireError| format!("engine unit {what}: {err}");
     let params = Params::take(&mut r).map_err(e("parameters"))?;
@@ -108,7 +118,6 @@ pub(super) fn decode(bytes: &[u8], template: &EngineUnit) -> Result<EngineUnit, 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::unit::Unit;
 
     #[test]
     fn a_restored_walking_unit_continues_bit_identically() {
