@@ -9,13 +9,15 @@
 //! initial) is FMI 2.0's, but nothing here calls or knows the FMI C API.
 
 pub mod codec;
+mod error;
 mod model;
 mod model_wire;
 pub mod telemetry;
 
+pub use error::UnitError;
 pub use model::{
     default_strategy, default_xd0, model_variables, parse_control, Binding, InputField, ModelUnit,
-    OutputField, UnitError,
+    OutputField,
 };
 pub use telemetry::{telemetry_variables, TelemetryField, TelemetrySettings};
 
@@ -155,6 +157,35 @@ pub fn find_variable<B>(vars: &[Variable<B>], t: VarType, vr: u32) -> Option<&Va
     vars.iter().find(|v| v.is(t, vr))
 }
 
+/// What the shared lookup needs to know of a row's binding.
+pub trait RowBinding: Copy {
+    /// The `telemetry.*` setting the row stands for, if it is one: such rows are held by the FMU
+    /// instance, not by the unit.
+    fn telemetry(self) -> Option<TelemetryField>;
+}
+
+/// The variable of type `t` with reference `vr` that the unit itself holds (every unit kind
+/// looks its rows up this way).
+pub fn lookup<B: RowBinding>(
+    vars: &[Variable<B>],
+    t: VarType,
+    vr: u32,
+) -> Result<&Variable<B>, UnitError> {
+    let var = find_variable(vars, t, vr).ok_or(UnitError::UnknownVr { kind: t.name(), vr })?;
+    match var.binding.telemetry() {
+        Some(f) => Err(UnitError::InstanceSetting(telemetry::telemetry_name(f))),
+        None => Ok(var),
+    }
+}
+
+/// [`settable`] as a [`UnitError`] naming the variable.
+pub fn check_settable<B>(var: &Variable<B>, initialized: bool) -> Result<(), UnitError> {
+    settable(var, initialized).map_err(|when| UnitError::NotSettable {
+        name: var.name.clone(),
+        when,
+    })
+}
+
 /// Why a write is refused by causality and phase, if it is (the same rule for every unit):
 /// inputs always; parameters before the end of initialisation, or later if tunable; never an
 /// output. The text completes "variable `x` cannot be set ...".
@@ -286,40 +317,38 @@ pub trait Snapshot: Sized {
 pub trait Unit: Snapshot + Clone + PartialEq + std::fmt::Debug + Send + 'static {
     /// What a table row is bound to.
     type Binding: Copy + PartialEq + std::fmt::Debug;
-    /// Why a read or write was refused.
-    type Error: std::error::Error + Send + Sync + 'static;
 
     /// Which unit this is.
     fn kind(&self) -> UnitKind;
     /// The variable table.
     fn variables(&self) -> &[Variable<Self::Binding>];
     /// Reads Real variables into `out` (same length as `vrs`; any order, duplicates allowed).
-    fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), Self::Error>;
+    fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), UnitError>;
     /// Reads an Integer variable.
-    fn get_integer(&self, vr: u32) -> Result<i32, Self::Error>;
+    fn get_integer(&self, vr: u32) -> Result<i32, UnitError>;
     /// Reads a Boolean variable.
-    fn get_boolean(&self, vr: u32) -> Result<bool, Self::Error>;
+    fn get_boolean(&self, vr: u32) -> Result<bool, UnitError>;
     /// Reads a String variable.
-    fn get_string(&self, vr: u32) -> Result<&str, Self::Error>;
+    fn get_string(&self, vr: u32) -> Result<&str, UnitError>;
     /// Writes a Real variable.
-    fn set_real(&mut self, vr: u32, value: f64, initialized: bool) -> Result<(), Self::Error>;
+    fn set_real(&mut self, vr: u32, value: f64, initialized: bool) -> Result<(), UnitError>;
     /// Writes an Integer variable.
-    fn set_integer(&mut self, vr: u32, value: i32, initialized: bool) -> Result<(), Self::Error>;
+    fn set_integer(&mut self, vr: u32, value: i32, initialized: bool) -> Result<(), UnitError>;
     /// Writes a Boolean variable.
-    fn set_boolean(&mut self, vr: u32, value: bool, initialized: bool) -> Result<(), Self::Error>;
+    fn set_boolean(&mut self, vr: u32, value: bool, initialized: bool) -> Result<(), UnitError>;
     /// Writes a String variable.
-    fn set_string(&mut self, vr: u32, value: &str, initialized: bool) -> Result<(), Self::Error>;
+    fn set_string(&mut self, vr: u32, value: &str, initialized: bool) -> Result<(), UnitError>;
     /// Builds the running simulation from the configuration at time `t0` (s).
-    fn initialize(&mut self, t0: f64) -> Result<(), Self::Error>;
+    fn initialize(&mut self, t0: f64) -> Result<(), UnitError>;
     /// Whether [`Unit::initialize`] has built the simulation.
     fn is_initialized(&self) -> bool;
     /// Brings outputs up to date with inputs set since the last step (direct feedthrough);
     /// called before outputs are read. The default has nothing to do.
-    fn refresh(&mut self) -> Result<(), Self::Error> {
+    fn refresh(&mut self) -> Result<(), UnitError> {
         Ok(())
     }
     /// Advances by `h` s (positive, finite).
-    fn do_step(&mut self, h: f64) -> Result<StepReport, Self::Error>;
+    fn do_step(&mut self, h: f64) -> Result<StepReport, UnitError>;
     /// Back to the start values, not initialised.
     fn reset(&mut self);
 }

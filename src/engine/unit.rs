@@ -21,19 +21,18 @@ use std::sync::Arc;
 
 mod snapshot;
 
-use super::config::{ConfigError, EngineConfig, PlantKind};
+use super::config::{EngineConfig, PlantKind};
 use super::controller::Command;
 use super::engine::{EngineOutputs, WalkingEngine};
-use super::error::EngineError;
 use super::footsteps::Step;
 use super::plant::PlantState;
 use super::recovery::RecoverySet;
 use crate::models::ModelKind;
-use crate::params::{ParamError, Params, PARAMS};
+use crate::params::{Params, PARAMS};
 use crate::unit::telemetry::{telemetry_variables, TelemetryField};
 use crate::unit::{
-    find_variable, settable, Causality, Initial, Start, StepEnd, StepReport, Unit, UnitKind,
-    VarType, Variability, Variable,
+    check_settable, lookup, Causality, Initial, RowBinding, Start, StepEnd, StepReport, Unit,
+    UnitError, UnitKind, VarType, Variability, Variable,
 };
 
 /// An engine setting with a Real value.
@@ -772,52 +771,6 @@ pub fn engine_variables() -> Vec<EngineVariable> {
     v
 }
 
-/// Why the engine unit rejected a read or write.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum EngineUnitError {
-    /// No variable of that type has this value reference.
-    #[error("unknown {kind} value reference {vr}")]
-    UnknownVr {
-        /// Type name.
-        kind: &'static str,
-        /// The reference.
-        vr: u32,
-    },
-    /// Not writable now.
-    #[error("variable `{name}` cannot be set {when}")]
-    NotSettable {
-        /// Name.
-        name: String,
-        /// Why.
-        when: &'static str,
-    },
-    /// A bad value.
-    #[error("variable `{name}` = {value} is invalid: {allowed}")]
-    BadValue {
-        /// Name.
-        name: String,
-        /// Value (text).
-        value: String,
-        /// What is allowed.
-        allowed: std::borrow::Cow<'static, str>,
-    },
-    /// Bad core parameter.
-    #[error(transparent)]
-    Param(#[from] ParamError),
-    /// Bad engine setting.
-    #[error(transparent)]
-    Config(#[from] ConfigError),
-    /// The engine refused.
-    #[error(transparent)]
-    Engine(#[from] EngineError),
-    /// A step before initialisation.
-    #[error("the engine unit has not been initialised")]
-    NotInitialized,
-    /// A `telemetry.*` parameter read or written on the unit itself.
-    #[error("`{0}` is a setting of the FMU instance, not of the simulation unit")]
-    InstanceSetting(&'static str),
-}
-
 /// Inputs as set.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UnitInputs {
@@ -942,26 +895,12 @@ impl EngineUnit {
         &self.variables
     }
 
-    fn find(&self, t: VarType, vr: u32) -> Result<&EngineVariable, EngineUnitError> {
-        let var = find_variable(&self.variables, t, vr)
-            .ok_or(EngineUnitError::UnknownVr { kind: t.name(), vr })?;
-        match var.binding {
-            EngineBinding::Telemetry(f) => Err(EngineUnitError::InstanceSetting(
-                crate::unit::telemetry::telemetry_name(f),
-            )),
-            _ => Ok(var),
-        }
-    }
-
-    fn check_settable(var: &EngineVariable, initialized: bool) -> Result<(), EngineUnitError> {
-        settable(var, initialized).map_err(|when| EngineUnitError::NotSettable {
-            name: var.name.clone(),
-            when,
-        })
+    fn find(&self, t: VarType, vr: u32) -> Result<&EngineVariable, UnitError> {
+        lookup(&self.variables, t, vr)
     }
 
     /// Builds the engine from the configuration at time `t0`.
-    pub fn initialize(&mut self, t0: f64) -> Result<(), EngineUnitError> {
+    pub fn initialize(&mut self, t0: f64) -> Result<(), UnitError> {
         let mut engine = WalkingEngine::new(self.config, self.params, t0)?;
         if self.config.plant == PlantKind::External {
             engine.set_plant_state(self.inputs.plant)?;
@@ -973,7 +912,7 @@ impl EngineUnit {
     }
 
     /// Sends changed inputs to the engine: walking command, edges, push, plant state.
-    fn apply_inputs(&mut self) -> Result<(), EngineUnitError> {
+    fn apply_inputs(&mut self) -> Result<(), UnitError> {
         let Some(engine) = self.engine.as_mut() else {
             return Ok(());
         };
@@ -1015,7 +954,7 @@ impl EngineUnit {
 
     /// Sends inputs set since the last step to the engine now, so outputs reflect them (the
     /// external plant's state feeds through to the `cmd.*` outputs at the same instant).
-    pub fn refresh(&mut self) -> Result<(), EngineUnitError> {
+    pub fn refresh(&mut self) -> Result<(), UnitError> {
         if self.inputs_dirty {
             self.apply_inputs()?;
         }
@@ -1025,11 +964,11 @@ impl EngineUnit {
     /// Advances the engine by `h` s (after sending changed inputs). With `stop_on_fall` a fall
     /// ends the step at the engine step where it was detected (a fallen engine freezes, so its
     /// outputs there are those of the fall) and the report says so.
-    pub fn do_step(&mut self, h: f64) -> Result<StepReport, EngineUnitError> {
+    pub fn do_step(&mut self, h: f64) -> Result<StepReport, UnitError> {
         self.refresh()?;
         let stop_on_fall = self.stop_on_fall;
         let Some(e) = self.engine.as_mut() else {
-            return Err(EngineUnitError::NotInitialized);
+            return Err(UnitError::NotInitialized);
         };
         let start = e.time();
         if e.outputs().fallen {
@@ -1089,7 +1028,7 @@ impl EngineUnit {
     }
 
     /// Reads a Real variable (0 for outputs before initialisation).
-    pub fn get_real(&self, vr: u32) -> Result<f64, EngineUnitError> {
+    pub fn get_real(&self, vr: u32) -> Result<f64, UnitError> {
         let var = self.find(VarType::Real, vr)?;
         let o = self.engine.as_ref().map(|e| e.outputs());
         let cmd = self
@@ -1129,7 +1068,7 @@ impl EngineUnit {
     }
 
     /// Reads several Real variables into `out` (same length as `vrs`).
-    pub fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), EngineUnitError> {
+    pub fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), UnitError> {
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
             *slot = self.get_real(*vr)?;
         }
@@ -1137,7 +1076,7 @@ impl EngineUnit {
     }
 
     /// Reads an Integer variable (0 for outputs before initialisation).
-    pub fn get_integer(&self, vr: u32) -> Result<i32, EngineUnitError> {
+    pub fn get_integer(&self, vr: u32) -> Result<i32, UnitError> {
         let var = self.find(VarType::Integer, vr)?;
         let blank = EngineOutputs::default();
         let o = self.engine.as_ref().map_or(&blank, |e| e.outputs());
@@ -1161,17 +1100,12 @@ impl EngineUnit {
     }
 
     /// Writes a Real variable; `initialized` says whether initialisation has ended.
-    pub fn set_real(
-        &mut self,
-        vr: u32,
-        value: f64,
-        initialized: bool,
-    ) -> Result<(), EngineUnitError> {
+    pub fn set_real(&mut self, vr: u32, value: f64, initialized: bool) -> Result<(), UnitError> {
         let var = self.find(VarType::Real, vr)?;
-        Self::check_settable(var, initialized)?;
+        check_settable(var, initialized)?;
         if !value.is_finite() {
             tracing::warn!("{} = {value} rejected (not finite)", var.name);
-            return Err(EngineUnitError::BadValue {
+            return Err(UnitError::BadValue {
                 name: var.name.clone(),
                 value: value.to_string(),
                 allowed: "a finite number".into(),
@@ -1187,24 +1121,19 @@ impl EngineUnit {
                     self.inputs.real[i] = value;
                 }
             }
-            _ => return Err(EngineUnitError::UnknownVr { kind: "Real", vr }),
+            _ => return Err(UnitError::UnknownVr { kind: "Real", vr }),
         }
         self.mark_input(causality);
         Ok(())
     }
 
     /// Writes an Integer variable.
-    pub fn set_integer(
-        &mut self,
-        vr: u32,
-        value: i32,
-        initialized: bool,
-    ) -> Result<(), EngineUnitError> {
+    pub fn set_integer(&mut self, vr: u32, value: i32, initialized: bool) -> Result<(), UnitError> {
         let var = self.find(VarType::Integer, vr)?;
-        Self::check_settable(var, initialized)?;
+        check_settable(var, initialized)?;
         match var.binding {
             EngineBinding::Seed => {
-                let seed = u64::try_from(value).map_err(|_| EngineUnitError::BadValue {
+                let seed = u64::try_from(value).map_err(|_| UnitError::BadValue {
                     name: var.name.clone(),
                     value: value.to_string(),
                     allowed: "a non-negative integer".into(),
@@ -1212,7 +1141,7 @@ impl EngineUnit {
                 self.config.noise_seed = seed;
             }
             _ => {
-                return Err(EngineUnitError::UnknownVr {
+                return Err(UnitError::UnknownVr {
                     kind: "Integer",
                     vr,
                 })
@@ -1222,7 +1151,7 @@ impl EngineUnit {
     }
 
     /// Reads a Boolean variable.
-    pub fn get_boolean(&self, vr: u32) -> Result<bool, EngineUnitError> {
+    pub fn get_boolean(&self, vr: u32) -> Result<bool, UnitError> {
         let var = self.find(VarType::Boolean, vr)?;
         let blank = EngineOutputs::default();
         let o = self.engine.as_ref().map_or(&blank, |e| e.outputs());
@@ -1244,9 +1173,9 @@ impl EngineUnit {
         vr: u32,
         value: bool,
         initialized: bool,
-    ) -> Result<(), EngineUnitError> {
+    ) -> Result<(), UnitError> {
         let var = self.find(VarType::Boolean, vr)?;
-        Self::check_settable(var, initialized)?;
+        check_settable(var, initialized)?;
         let causality = var.causality;
         match var.binding {
             EngineBinding::Estimator => self.config.estimator = value,
@@ -1254,7 +1183,7 @@ impl EngineUnit {
             EngineBinding::Start => self.inputs.start = value,
             EngineBinding::Stop => self.inputs.stop = value,
             _ => {
-                return Err(EngineUnitError::UnknownVr {
+                return Err(UnitError::UnknownVr {
                     kind: "Boolean",
                     vr,
                 })
@@ -1265,7 +1194,7 @@ impl EngineUnit {
     }
 
     /// Reads a String variable.
-    pub fn get_string(&self, vr: u32) -> Result<&'static str, EngineUnitError> {
+    pub fn get_string(&self, vr: u32) -> Result<&'static str, UnitError> {
         let var = self.find(VarType::String, vr)?;
         let blank = EngineOutputs::default();
         let o = self.engine.as_ref().map_or(&blank, |e| e.outputs());
@@ -1275,20 +1204,15 @@ impl EngineUnit {
             EngineBinding::PlantMode => plant_mode_name(self.config.plant),
             EngineBinding::StateName => o.controller.state.name(),
             EngineBinding::StrategyName => o.controller.strategy.name(),
-            _ => return Err(EngineUnitError::UnknownVr { kind: "String", vr }),
+            _ => return Err(UnitError::UnknownVr { kind: "String", vr }),
         })
     }
 
     /// Writes a String variable (checked here).
-    pub fn set_string(
-        &mut self,
-        vr: u32,
-        value: &str,
-        initialized: bool,
-    ) -> Result<(), EngineUnitError> {
+    pub fn set_string(&mut self, vr: u32, value: &str, initialized: bool) -> Result<(), UnitError> {
         let var = self.find(VarType::String, vr)?;
-        Self::check_settable(var, initialized)?;
-        let bad = |allowed: &str| EngineUnitError::BadValue {
+        check_settable(var, initialized)?;
+        let bad = |allowed: &str| UnitError::BadValue {
             name: var.name.clone(),
             value: value.to_string(),
             allowed: allowed.to_string().into(),
@@ -1307,7 +1231,7 @@ impl EngineUnit {
                 self.config.plant =
                     parse_plant_mode(value).ok_or_else(|| bad("internal or external"))?;
             }
-            _ => return Err(EngineUnitError::UnknownVr { kind: "String", vr }),
+            _ => return Err(UnitError::UnknownVr { kind: "String", vr }),
         }
         Ok(())
     }
@@ -1340,7 +1264,6 @@ fn parse_plant_mode(text: &str) -> Option<PlantKind> {
 
 impl Unit for EngineUnit {
     type Binding = EngineBinding;
-    type Error = EngineUnitError;
 
     fn kind(&self) -> UnitKind {
         UnitKind::WalkingEngine
@@ -1348,40 +1271,40 @@ impl Unit for EngineUnit {
     fn variables(&self) -> &[EngineVariable] {
         &self.variables
     }
-    fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), EngineUnitError> {
+    fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), UnitError> {
         EngineUnit::get_reals(self, vrs, out)
     }
-    fn get_integer(&self, vr: u32) -> Result<i32, EngineUnitError> {
+    fn get_integer(&self, vr: u32) -> Result<i32, UnitError> {
         EngineUnit::get_integer(self, vr)
     }
-    fn get_boolean(&self, vr: u32) -> Result<bool, EngineUnitError> {
+    fn get_boolean(&self, vr: u32) -> Result<bool, UnitError> {
         EngineUnit::get_boolean(self, vr)
     }
-    fn get_string(&self, vr: u32) -> Result<&str, EngineUnitError> {
+    fn get_string(&self, vr: u32) -> Result<&str, UnitError> {
         EngineUnit::get_string(self, vr)
     }
-    fn set_real(&mut self, vr: u32, value: f64, init: bool) -> Result<(), EngineUnitError> {
+    fn set_real(&mut self, vr: u32, value: f64, init: bool) -> Result<(), UnitError> {
         EngineUnit::set_real(self, vr, value, init)
     }
-    fn set_integer(&mut self, vr: u32, value: i32, init: bool) -> Result<(), EngineUnitError> {
+    fn set_integer(&mut self, vr: u32, value: i32, init: bool) -> Result<(), UnitError> {
         EngineUnit::set_integer(self, vr, value, init)
     }
-    fn set_boolean(&mut self, vr: u32, value: bool, init: bool) -> Result<(), EngineUnitError> {
+    fn set_boolean(&mut self, vr: u32, value: bool, init: bool) -> Result<(), UnitError> {
         EngineUnit::set_boolean(self, vr, value, init)
     }
-    fn set_string(&mut self, vr: u32, value: &str, init: bool) -> Result<(), EngineUnitError> {
+    fn set_string(&mut self, vr: u32, value: &str, init: bool) -> Result<(), UnitError> {
         EngineUnit::set_string(self, vr, value, init)
     }
-    fn initialize(&mut self, t0: f64) -> Result<(), EngineUnitError> {
+    fn initialize(&mut self, t0: f64) -> Result<(), UnitError> {
         EngineUnit::initialize(self, t0)
     }
     fn is_initialized(&self) -> bool {
         self.engine.is_some()
     }
-    fn refresh(&mut self) -> Result<(), EngineUnitError> {
+    fn refresh(&mut self) -> Result<(), UnitError> {
         EngineUnit::refresh(self)
     }
-    fn do_step(&mut self, h: f64) -> Result<StepReport, EngineUnitError> {
+    fn do_step(&mut self, h: f64) -> Result<StepReport, UnitError> {
         EngineUnit::do_step(self, h)
     }
     fn reset(&mut self) {
@@ -1390,5 +1313,14 @@ impl Unit for EngineUnit {
             variables,
             ..Self::new()
         };
+    }
+}
+
+impl RowBinding for EngineBinding {
+    fn telemetry(self) -> Option<TelemetryField> {
+        match self {
+            EngineBinding::Telemetry(f) => Some(f),
+            _ => None,
+        }
     }
 }

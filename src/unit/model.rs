@@ -11,13 +11,13 @@ use std::sync::Arc;
 
 use super::telemetry::{telemetry_variables, TelemetryField};
 use super::{
-    find_variable, settable, Causality, Initial, Start, StepEnd, StepReport, Unit, UnitKind,
-    VarType, Variability, Variable,
+    check_settable, lookup, Causality, Initial, RowBinding, Start, StepEnd, StepReport, Unit,
+    UnitError, UnitKind, VarType, Variability, Variable,
 };
 use crate::model::{BalanceModel, Input};
 use crate::models::ModelKind;
-use crate::params::{ParamError, Params, PARAMS};
-use crate::run::{Control, FallReason, InputError, Outcome, SetupError, Simulator};
+use crate::params::{Params, PARAMS};
+use crate::run::{Control, FallReason, InputError, Outcome, Simulator};
 use crate::strategy::StrategySet;
 
 /// What a variable is bound to in the unit.
@@ -462,57 +462,6 @@ pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
     v
 }
 
-/// Why a unit rejected a read or write.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum UnitError {
-    /// No variable of that type has this value reference.
-    #[error("unknown {kind} value reference {vr}")]
-    UnknownVr {
-        /// Type name.
-        kind: &'static str,
-        /// The reference.
-        vr: u32,
-    },
-    /// Writing a variable that is not writable now.
-    #[error("variable `{name}` cannot be set {when}")]
-    NotSettable {
-        /// Variable name.
-        name: String,
-        /// In which phase.
-        when: &'static str,
-    },
-    /// A bad parameter value.
-    #[error(transparent)]
-    Param(#[from] ParamError),
-    /// A bad input value.
-    #[error(transparent)]
-    Input(#[from] InputError),
-    /// A bad strategy name.
-    #[error("{0}")]
-    Strategy(String),
-    /// A setup problem at initialisation.
-    #[error(transparent)]
-    Setup(#[from] SetupError),
-    /// A step before initialisation.
-    #[error("the unit has not been initialised")]
-    NotInitialized,
-    /// A `telemetry.*` parameter read or written on the unit itself.
-    #[error("`{0}` is a setting of the FMU instance, not of the simulation unit")]
-    InstanceSetting(&'static str),
-    /// A bad initial condition.
-    #[error("initial condition `{name}` = {value} is invalid: must be a finite number in [{min}, {max}]")]
-    Initial {
-        /// Name.
-        name: &'static str,
-        /// Value.
-        value: f64,
-        /// Lowest value allowed.
-        min: f64,
-        /// Highest value allowed.
-        max: f64,
-    },
-}
-
 /// A balance-model unit: configuration plus, after initialisation, the running simulator.
 ///
 /// The variable table is shared (`Arc`), so cloning a unit, or `clone_from` into an existing one
@@ -635,14 +584,7 @@ impl ModelUnit {
     }
 
     fn find(&self, t: VarType, vr: u32) -> Result<&Variable, UnitError> {
-        let var = find_variable(&self.variables, t, vr)
-            .ok_or(UnitError::UnknownVr { kind: t.name(), vr })?;
-        match var.binding {
-            Binding::Telemetry(f) => Err(UnitError::InstanceSetting(
-                super::telemetry::telemetry_name(f),
-            )),
-            _ => Ok(var),
-        }
+        lookup(&self.variables, t, vr)
     }
 
     /// The simulator's input: the CoP relative to the anchor.
@@ -753,13 +695,6 @@ impl ModelUnit {
         }
     }
 
-    fn check_settable(var: &Variable, initialized: bool) -> Result<(), UnitError> {
-        settable(var, initialized).map_err(|when| UnitError::NotSettable {
-            name: var.name.clone(),
-            when,
-        })
-    }
-
     /// Moves the pivot to `anchor` (world, m): the state is re-expressed about it with the COM
     /// position and velocity kept and the flywheel and height sub-states unchanged.
     fn move_anchor(&mut self, anchor: f64) {
@@ -784,7 +719,7 @@ impl ModelUnit {
     /// Writes a Real variable; `initialized` says whether initialisation has ended.
     pub fn set_real(&mut self, vr: u32, value: f64, initialized: bool) -> Result<(), UnitError> {
         let var = self.find(VarType::Real, vr)?;
-        Self::check_settable(var, initialized)?;
+        check_settable(var, initialized)?;
         let (binding, min, max) = (var.binding, var.min, var.max);
         match binding {
             Binding::Param(i) => {
@@ -845,7 +780,7 @@ impl ModelUnit {
         initialized: bool,
     ) -> Result<(), UnitError> {
         let var = self.find(VarType::Boolean, vr)?;
-        Self::check_settable(var, initialized)?;
+        check_settable(var, initialized)?;
         match var.binding {
             Binding::StopOnFall => self.stop_on_fall = value,
             _ => {
@@ -861,7 +796,7 @@ impl ModelUnit {
     /// Writes a String variable (the strategy is checked against the model here).
     pub fn set_string(&mut self, vr: u32, value: &str, initialized: bool) -> Result<(), UnitError> {
         let var = self.find(VarType::String, vr)?;
-        Self::check_settable(var, initialized)?;
+        check_settable(var, initialized)?;
         match var.binding {
             Binding::Strategy => {
                 parse_control(self.kind, value)?;
@@ -941,7 +876,6 @@ impl ModelUnit {
 
 impl Unit for ModelUnit {
     type Binding = Binding;
-    type Error = UnitError;
 
     fn kind(&self) -> UnitKind {
         UnitKind::Model(self.kind)
@@ -1001,6 +935,15 @@ fn var_static_name(f: InputField) -> &'static str {
         InputField::Zdd => "input.zdd",
         InputField::Push => "input.push",
         InputField::Anchor => "input.anchor",
+    }
+}
+
+impl RowBinding for Binding {
+    fn telemetry(self) -> Option<TelemetryField> {
+        match self {
+            Binding::Telemetry(f) => Some(f),
+            _ => None,
+        }
     }
 }
 
