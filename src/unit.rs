@@ -299,6 +299,12 @@ pub trait Unit: Clone + PartialEq + std::fmt::Debug + Send + 'static {
     fn refresh(&mut self) -> Result<(), Self::Error> {
         Ok(())
     }
+    /// Whether inputs set since the last step still wait to reach the simulation, so that
+    /// [`Unit::refresh`] would change the unit (outputs read then are computed on a copy, see
+    /// the FMU crate). The default applies inputs as they are set: none wait.
+    fn has_pending_inputs(&self) -> bool {
+        false
+    }
     /// Advances by `h` s (positive, finite).
     fn do_step(&mut self, h: f64) -> Result<StepReport, Self::Error>;
     /// Back to the start values, not initialised.

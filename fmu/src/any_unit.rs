@@ -160,6 +160,10 @@ impl AnyUnit {
     pub fn refresh(&mut self) -> Result<(), Failure> {
         each_mut!(self, u => Unit::refresh(u).map_err(failure))
     }
+    /// See [`Unit::has_pending_inputs`].
+    pub fn has_pending_inputs(&self) -> bool {
+        each!(self, u => Unit::has_pending_inputs(u))
+    }
     /// See [`Unit::do_step`].
     pub fn do_step(&mut self, h: f64) -> Result<StepReport, Failure> {
         each_mut!(self, u => Unit::do_step(u, h).map_err(failure))

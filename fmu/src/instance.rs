@@ -12,6 +12,12 @@
 //! [`crate::telemetry`]): one sample when initialisation ends and one after every step that
 //! completes, at the instance's time then. After `fmi2SetFMUstate` the stream simply goes on
 //! with the restored times (a recorder sees time jump back).
+//!
+//! Reads never move the run (FMI 2.0 section 4.2.4: results depend on the values set, not on
+//! the order of calls). In Initialization Mode the unit is built once, at
+//! `fmi2ExitInitializationMode`, from the values set; outputs read before that, and outputs
+//! read between steps while set inputs still wait to reach the unit (direct feedthrough), are
+//! computed on a scratch copy (see [`Instance::prepare_outputs`]).
 
 use std::ffi::{c_char, CString};
 use std::path::PathBuf;
@@ -96,6 +102,24 @@ pub struct Instance {
     telemetry: TelemetrySettings,
     /// The open stream, from the end of initialisation to terminate, reset or free.
     stream: Option<Stream>,
+    /// A copy of the unit that answers output reads the unit itself must not compute (see
+    /// [`Instance::prepare_outputs`]). A cache, not part of the run: FMU states and
+    /// `fmi2Reset` leave it out and mark it stale.
+    scratch: AnyUnit,
+    /// What `scratch` holds.
+    scratch_is: Scratch,
+}
+
+/// What [`Instance::scratch`] holds for the run as it is now.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Scratch {
+    /// Nothing valid: anything may have changed since it was made.
+    Stale,
+    /// The unit as [`AnyUnit::initialize`] builds it from the values set so far
+    /// (Initialization Mode).
+    Built,
+    /// The unit with the inputs set since the last step applied ([`AnyUnit::refresh`]).
+    Refreshed,
 }
 
 /// Whether `h` is a communication step: positive and finite.
@@ -135,6 +159,7 @@ impl Instance {
         };
         let logger = Logger::new(args.logger, args.environment, args.name, args.logging_on);
         let run = RunState::new(AnyUnit::new(kind));
+        let scratch = run.unit.clone();
         let instance = Box::new(Instance {
             tag: INSTANCE_TAG,
             kind,
@@ -149,6 +174,8 @@ impl Instance {
             guid: args.guid.to_string(),
             telemetry: TelemetrySettings::default(),
             stream: None,
+            scratch,
+            scratch_is: Scratch::Stale,
         });
         if instance.logger.wants(Level::Trace) {
             instance.logger.log(
@@ -242,6 +269,7 @@ impl Instance {
         // The fixed-step integrator does not use the tolerance, so an odd value (some masters
         // pass 0) is kept as "undefined" rather than failing the experiment.
         let tolerance = tolerance.filter(|t| t.is_finite() && *t > 0.0);
+        self.scratch_is = Scratch::Stale;
         self.run.start_time = start;
         self.run.time = start;
         self.run.stop_time = stop;
@@ -263,39 +291,74 @@ impl Instance {
 
     /// `fmi2EnterInitializationMode`.
     pub fn enter_initialization_mode(&mut self) -> Outcome {
+        self.scratch_is = Scratch::Stale;
         self.run.machine = Machine::InitializationMode;
         self.run.dirty = true;
         self.trace(|| "fmi2EnterInitializationMode".into());
         Ok(Status::Ok)
     }
 
-    /// Builds the simulation from the configuration if it changed (initialisation mode).
-    fn refresh_simulator(&mut self) -> Result<(), Failure> {
-        if self.run.dirty || !self.run.unit.is_initialized() {
-            self.run.unit.initialize(self.run.start_time)?;
-            self.run.dirty = false;
-        }
-        Ok(())
-    }
-
-    /// Before outputs of type `t` are read: in initialisation mode they are computed from the
-    /// configuration as it is now; later, inputs set since the last step are sent to the unit
-    /// (direct feedthrough).
-    fn prepare_outputs(&mut self, t: VarType, vrs: &[u32]) -> Result<(), Failure> {
+    /// Before variables of type `t` are read: whether the read must use the scratch copy
+    /// (then made current) instead of the unit.
+    ///
+    /// Building a unit or sending it inputs consumes state the run depends on: edge detectors
+    /// (`command.start` is a rising edge, true by default), walking commands and their clamp
+    /// counts, queued commands. A master may read outputs in Initialization Mode and between
+    /// steps as often as it likes, in any order with its writes (connecting masters do, to
+    /// solve initial and algebraic loops), so a read must never do either on the unit itself:
+    /// - in Initialization Mode the outputs are those of the unit built from the values set so
+    ///   far, on a copy; the unit is built once, at `fmi2ExitInitializationMode`, so the run is
+    ///   a pure function of the final values, as if nothing had been read;
+    /// - between steps, outputs that depend on inputs set since the last step (direct
+    ///   feedthrough) are computed on a copy with them applied; the unit applies the inputs as
+    ///   they are at `fmi2DoStep`.
+    ///
+    /// Copying the unit rather than undoing what a build or refresh changed keeps this true for
+    /// every unit, whatever memory it has or will have.
+    fn prepare_outputs(&mut self, t: VarType, vrs: &[u32]) -> Result<bool, Failure> {
         if !vrs.iter().any(|vr| self.run.unit.is_output(t, *vr)) {
-            return Ok(());
+            return Ok(false);
         }
-        if self.run.machine == Machine::InitializationMode {
-            self.refresh_simulator()?;
-        } else if self.run.unit.is_initialized() {
-            self.run.unit.refresh()?;
+        let want = if self.run.machine == Machine::InitializationMode {
+            Scratch::Built
+        } else if self.run.unit.is_initialized() && self.run.unit.has_pending_inputs() {
+            Scratch::Refreshed
+        } else {
+            return Ok(false);
+        };
+        if self.scratch_is != want {
+            self.scratch_is = Scratch::Stale;
+            self.scratch.clone_from_unit(&self.run.unit);
+            match want {
+                Scratch::Built => self.scratch.initialize(self.run.start_time)?,
+                _ => self.scratch.refresh()?,
+            }
+            self.scratch_is = want;
         }
-        Ok(())
+        Ok(true)
     }
 
-    /// `fmi2ExitInitializationMode`: builds the simulator, so every output is consistent.
+    /// The unit reads come from: the scratch copy if [`Instance::prepare_outputs`] said so.
+    fn reader(&self, scratch: bool) -> &AnyUnit {
+        if scratch {
+            &self.scratch
+        } else {
+            &self.run.unit
+        }
+    }
+
+    /// `fmi2ExitInitializationMode`: builds the simulator from the values set (the only build
+    /// of the run), so every output is consistent.
     pub fn exit_initialization_mode(&mut self) -> Outcome {
-        self.refresh_simulator()?;
+        if self.scratch_is == Scratch::Built {
+            // Outputs were read since the last write: the scratch copy is exactly the unit
+            // built from the values set now; take it instead of building the same again.
+            std::mem::swap(&mut self.run.unit, &mut self.scratch);
+        } else {
+            self.run.unit.initialize(self.run.start_time)?;
+        }
+        self.scratch_is = Scratch::Stale;
+        self.run.dirty = false;
         self.run.machine = Machine::StepComplete;
         self.run.time = self.run.start_time;
         self.run.terminated = false;
@@ -395,6 +458,7 @@ impl Instance {
     pub fn reset(&mut self) -> Outcome {
         self.stop_telemetry("fmi2Reset");
         self.telemetry = TelemetrySettings::default();
+        self.scratch_is = Scratch::Stale;
         self.run.clone_from(&self.pristine);
         self.trace(|| "fmi2Reset: start values restored".into());
         Ok(Status::Ok)
@@ -402,21 +466,19 @@ impl Instance {
 
     /// `fmi2GetReal`.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Outcome {
-        self.prepare_outputs(VarType::Real, vrs)?;
+        let scratch = self.prepare_outputs(VarType::Real, vrs)?;
+        let unit = self.reader(scratch);
         if !vrs
             .iter()
             .any(|vr| telemetry_field(VarType::Real, *vr).is_some())
         {
-            self.run.unit.get_reals(vrs, out)?;
+            unit.get_reals(vrs, out)?;
             return Ok(Status::Ok);
         }
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
             match telemetry_field(VarType::Real, *vr) {
                 Some(f) => *slot = self.telemetry.get_real(f),
-                None => self
-                    .run
-                    .unit
-                    .get_reals(std::slice::from_ref(vr), std::slice::from_mut(slot))?,
+                None => unit.get_reals(std::slice::from_ref(vr), std::slice::from_mut(slot))?,
             }
         }
         Ok(Status::Ok)
@@ -435,20 +497,22 @@ impl Instance {
 
     /// `fmi2GetInteger`.
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Outcome {
-        self.prepare_outputs(VarType::Integer, vrs)?;
+        let scratch = self.prepare_outputs(VarType::Integer, vrs)?;
+        let unit = self.reader(scratch);
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            *slot = self.run.unit.get_integer(*vr)?;
+            *slot = unit.get_integer(*vr)?;
         }
         Ok(Status::Ok)
     }
 
     /// `fmi2GetBoolean`.
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Outcome {
-        self.prepare_outputs(VarType::Boolean, vrs)?;
+        let scratch = self.prepare_outputs(VarType::Boolean, vrs)?;
+        let unit = self.reader(scratch);
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
             *slot = i32::from(match telemetry_field(VarType::Boolean, *vr) {
                 Some(f) => self.telemetry.get_boolean(f),
-                None => self.run.unit.get_boolean(*vr)?,
+                None => unit.get_boolean(*vr)?,
             });
         }
         Ok(Status::Ok)
@@ -456,12 +520,18 @@ impl Instance {
 
     /// `fmi2GetString`: the pointers stay valid until the next call on this instance.
     pub fn get_string(&mut self, vrs: &[u32], out: &mut [*const c_char]) -> Outcome {
-        self.prepare_outputs(VarType::String, vrs)?;
+        let scratch = self.prepare_outputs(VarType::String, vrs)?;
         self.strings.clear();
+        // The fields, not `reader`: `strings` is written while the unit is borrowed.
+        let unit = if scratch {
+            &self.scratch
+        } else {
+            &self.run.unit
+        };
         for vr in vrs {
             let text = match telemetry_field(VarType::String, *vr) {
                 Some(f) => c_text(self.telemetry.get_string(f)),
-                None => c_text(self.run.unit.get_string(*vr)?),
+                None => c_text(unit.get_string(*vr)?),
             };
             self.strings.push(text);
         }
@@ -472,6 +542,8 @@ impl Instance {
     }
 
     fn after_set(&mut self) {
+        // Any write may change what the scratch copy computed.
+        self.scratch_is = Scratch::Stale;
         // Any change before the end of initialisation may change the initial outputs.
         if !self.run.machine.initialized() {
             self.run.dirty = true;
@@ -490,8 +562,8 @@ impl Instance {
                         .map_err(|e| Failure(e.to_string()))?;
                 }
                 None => {
-                    self.run.unit.set_real(*vr, *v, initialized)?;
                     self.after_set();
+                    self.run.unit.set_real(*vr, *v, initialized)?;
                 }
             }
         }
@@ -502,9 +574,10 @@ impl Instance {
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
         let initialized = self.run.machine.initialized();
         for (vr, v) in vrs.iter().zip(values) {
+            // Before the write: a failed write may have changed part of the batch.
+            self.after_set();
             self.run.unit.set_integer(*vr, *v, initialized)?;
         }
-        self.after_set();
         Ok(Status::Ok)
     }
 
@@ -518,8 +591,8 @@ impl Instance {
                     self.telemetry.set_boolean(f, *v != 0);
                 }
                 None => {
-                    self.run.unit.set_boolean(*vr, *v != 0, initialized)?;
                     self.after_set();
+                    self.run.unit.set_boolean(*vr, *v != 0, initialized)?;
                 }
             }
         }
@@ -538,8 +611,8 @@ impl Instance {
                         .map_err(|e| Failure(e.to_string()))?;
                 }
                 None => {
-                    self.run.unit.set_string(*vr, v, initialized)?;
                     self.after_set();
+                    self.run.unit.set_string(*vr, v, initialized)?;
                 }
             }
         }
@@ -569,6 +642,12 @@ impl Instance {
                 ));
             }
         }
+        if self.scratch_is == Scratch::Refreshed {
+            // The scratch copy is the unit with the inputs as they are now applied: what the
+            // step would do first. Take it (no copy, no allocation).
+            std::mem::swap(&mut self.run.unit, &mut self.scratch);
+        }
+        self.scratch_is = Scratch::Stale;
         let report = self.run.unit.do_step(h)?;
         if let StepEnd::Ended {
             elapsed,
@@ -653,6 +732,7 @@ impl Instance {
             .snapshots
             .get(handle)
             .ok_or_else(|| unknown_state(handle))?;
+        self.scratch_is = Scratch::Stale;
         self.run.clone_from(&snapshot.run);
         Ok(Status::Ok)
     }

@@ -956,7 +956,12 @@ impl EngineUnit {
         })
     }
 
-    /// Builds the engine from the configuration at time `t0`.
+    /// Builds the engine from the configuration and inputs at time `t0`.
+    ///
+    /// Everything the run remembers between calls starts here as in a fresh unit, so the
+    /// result depends only on the values set, however often the unit was built before: the
+    /// edge detectors are cleared (a `command.start` held true is the rising edge that starts
+    /// the walk, as documented), the walking command counts as never sent.
     pub fn initialize(&mut self, t0: f64) -> Result<(), EngineUnitError> {
         let mut engine = WalkingEngine::new(self.config, self.params, t0)?;
         if self.config.plant == PlantKind::External {
@@ -964,6 +969,7 @@ impl EngineUnit {
         }
         self.engine = Some(engine);
         self.sent = [f64::NAN; 4];
+        self.last_edges = [false; 2];
         self.apply_inputs()?;
         Ok(())
     }
@@ -1376,6 +1382,9 @@ impl Unit for EngineUnit {
     }
     fn refresh(&mut self) -> Result<(), EngineUnitError> {
         EngineUnit::refresh(self)
+    }
+    fn has_pending_inputs(&self) -> bool {
+        self.inputs_dirty
     }
     fn do_step(&mut self, h: f64) -> Result<StepReport, EngineUnitError> {
         EngineUnit::do_step(self, h)
