@@ -29,8 +29,9 @@ use crate::snapshot::RunState;
 /// The magic bytes that open every serialized state.
 pub const MAGIC: &[u8; 8] = b"IPMFMUST";
 /// The current format version; bump it whenever the payload changes (2: unit bytes
-/// length-prefixed, unit kinds beyond the six models, the model anchor).
-pub const FORMAT_VERSION: u32 = 2;
+/// length-prefixed, unit kinds beyond the six models, the model anchor; 3: where the model
+/// anchor moved from since the last step).
+pub const FORMAT_VERSION: u32 = 3;
 const HEADER: usize = 8 + 4 + 32 + 8;
 const CHECKSUM: usize = 32;
 

@@ -14,7 +14,7 @@ use super::{
     find_variable, settable, Causality, Initial, Start, StepEnd, StepReport, Unit, UnitKind,
     VarType, Variability, Variable,
 };
-use crate::model::{BalanceModel, Input, ModelKind};
+use crate::model::{BalanceModel, Input, ModelKind, State};
 use crate::params::{ParamError, Params, PARAMS};
 use crate::run::{Control, FallReason, InputError, Outcome, SetupError, Simulator};
 use crate::strategy::StrategySet;
@@ -536,6 +536,11 @@ pub struct ModelUnit {
     pub anchor: f64,
     /// The simulator, once initialised (its state relative to the anchor).
     pub sim: Option<Simulator>,
+    /// The pivot and simulator state that anchor moves since the last step start from (`None`
+    /// until the anchor moves). Every move re-expresses this state, not the one the previous
+    /// move made, so a step depends on the last anchor set before it only, however many were
+    /// set at that communication point (re-expressing twice rounds differently).
+    pub moved_from: Option<(f64, State)>,
     variables: Arc<[Variable]>,
 }
 
@@ -551,6 +556,7 @@ impl Clone for ModelUnit {
             input: self.input,
             anchor: self.anchor,
             sim: self.sim,
+            moved_from: self.moved_from,
             variables: Arc::clone(&self.variables),
         }
     }
@@ -566,6 +572,7 @@ impl Clone for ModelUnit {
         self.input = source.input;
         self.anchor = source.anchor;
         self.sim = source.sim;
+        self.moved_from = source.moved_from;
         if !Arc::ptr_eq(&self.variables, &source.variables) {
             self.variables = Arc::clone(&source.variables);
         }
@@ -624,6 +631,7 @@ impl ModelUnit {
             input: Input::default(),
             anchor: 0.0,
             sim: None,
+            moved_from: None,
             variables,
         }
     }
@@ -658,6 +666,7 @@ impl ModelUnit {
         let mut sim = Simulator::new(self.kind, self.params, control, self.x0, self.xd0, t0)?;
         sim.set_external(self.relative_input())?;
         self.sim = Some(sim);
+        self.moved_from = None;
         Ok(())
     }
 
@@ -768,9 +777,13 @@ impl ModelUnit {
             return;
         }
         if let Some(sim) = self.sim.as_mut() {
-            let s = sim.state;
+            let (from, s) = *self.moved_from.get_or_insert((old, sim.state));
+            if anchor == from {
+                sim.state = s;
+                return;
+            }
             let o = sim.model.outputs(&s, &Input::default());
-            let mut n = sim.model.initial_state(o.x + old - anchor, o.xd);
+            let mut n = sim.model.initial_state(o.x + from - anchor, o.xd);
             let layout = sim.model.layout();
             for j in [layout.flywheel, layout.height].into_iter().flatten() {
                 n[j] = s[j];
@@ -887,6 +900,8 @@ impl ModelUnit {
         let Some(sim) = self.sim.as_mut() else {
             return Err(UnitError::NotInitialized);
         };
+        // The step starts from the state as the anchor set last left it.
+        self.moved_from = None;
         let ends_run = |reason: FallReason| stop_on_fall || reason == FallReason::NotFinite;
         if let Outcome::Fallen { time, reason } = sim.monitor.outcome {
             if ends_run(reason) {

@@ -190,6 +190,16 @@ pub(super) fn encode_unit(unit: &ModelUnit, out: &mut Vec<u8>) {
         }
         None => w.bool(false),
     }
+    match &unit.moved_from {
+        Some((anchor, state)) => {
+            w.bool(true);
+            w.f64(*anchor);
+            for v in state.iter() {
+                w.f64(*v);
+            }
+        }
+        None => w.bool(false),
+    }
     *out = w.0;
 }
 
@@ -226,6 +236,16 @@ pub(super) fn decode_unit(bytes: &[u8], template: &ModelUnit) -> Result<ModelUni
     } else {
         None
     };
+    unit.moved_from = if r.bool("anchor move present")? {
+        let anchor = r.finite("anchor moved from")?;
+        let mut state = crate::model::State::zeros();
+        for v in state.iter_mut() {
+            *v = r.f64("state the anchor moved from")?;
+        }
+        Some((anchor, state))
+    } else {
+        None
+    };
     r.finish("the model unit")?;
     Ok(unit)
 }
@@ -243,6 +263,17 @@ mod tests {
             if let Some(sim) = unit.sim.as_mut() {
                 sim.advance(0.1234);
             }
+            // An anchor moved since the last step (its origin is part of the state).
+            unit.set_real(
+                unit.variables()
+                    .iter()
+                    .find(|v| v.binding == Binding::In(crate::unit::InputField::Anchor))
+                    .map_or(0, |v| v.vr),
+                0.05,
+                true,
+            )
+            .ok();
+            assert!(unit.moved_from.is_some(), "{kind}");
             let mut bytes = Vec::new();
             encode_unit(&unit, &mut bytes);
             let back = decode_unit(&bytes, &ModelUnit::new(kind))
