@@ -292,3 +292,30 @@ fn engine_unit_walks_from_its_inputs_and_rejects_bad_writes() {
         assert!(u.get_real(v.vr).unwrap().is_finite(), "{}", v.name);
     }
 }
+
+/// `initialize` is a pure function of the values set: building a unit again (as an FMU did
+/// for every read in Initialization Mode) gives exactly the unit built once, so the start edge
+/// of `command.start` (true by default) is never spent on a build that is thrown away.
+#[test]
+fn initializing_again_gives_the_unit_built_once() {
+    let vars = engine_variables();
+    let vr = |name: &str| vars.iter().find(|v| v.name == name).map(|v| v.vr).unwrap();
+    for plant in ["internal", "external"] {
+        let mut once = EngineUnit::new();
+        once.set_string(vr("engine.plant"), plant, false).unwrap();
+        let mut again = once.clone();
+        once.initialize(0.0).unwrap();
+        again.initialize(0.0).unwrap();
+        again.initialize(0.0).unwrap();
+        assert!(again == once, "{plant}: a second build differs");
+        for _ in 0..100 {
+            once.do_step(0.01).unwrap();
+            again.do_step(0.01).unwrap();
+        }
+        let code = vr("state.code");
+        assert_eq!(again.get_integer(code), once.get_integer(code), "{plant}");
+        if plant == "internal" {
+            assert_ne!(once.get_integer(code).unwrap(), 0, "walking");
+        }
+    }
+}
