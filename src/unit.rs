@@ -295,7 +295,8 @@ pub trait Unit: Clone + PartialEq + std::fmt::Debug + Send + 'static {
     /// Whether [`Unit::initialize`] has built the simulation.
     fn is_initialized(&self) -> bool;
     /// Brings outputs up to date with inputs set since the last step (direct feedthrough);
-    /// called before outputs are read. The default has nothing to do.
+    /// called before outputs are read (the FMU calls it on a copy, so reads never move the
+    /// run) and at the start of a step. The default has nothing to do.
     fn refresh(&mut self) -> Result<(), Self::Error> {
         Ok(())
     }

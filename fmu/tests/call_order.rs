@@ -516,16 +516,15 @@ fn first_difference(a: &[String], b: &[String]) -> String {
     }
 }
 
+/// A kind's table, its writable variables, and its cases with the plain order's record.
+type Drawn = (Vec<Var>, Vec<Writable>, Vec<(Case, Vec<String>)>);
+
 /// Cases per unit kind for each test.
 const CASES: usize = 10;
 
 /// Seeded cases per kind: the writable variables and the cases whose configuration the plain
 /// order accepts, with the plain order's record.
-fn cases(
-    kind: UnitKind,
-    seed: u64,
-    inputs_only: bool,
-) -> (Vec<Var>, Vec<Writable>, Vec<(Case, Vec<String>)>) {
+fn cases(kind: UnitKind, seed: u64, inputs_only: bool) -> Drawn {
     let table = table(kind);
     let mut rng = Rng(seed ^ (u64::from(kind.tag()) << 32));
     let w = writables(kind, &table, &mut rng);
@@ -546,7 +545,7 @@ fn cases(
 fn interleaved_gets_and_sets_in_initialization_mode_give_the_plain_order_results() {
     let mut failures = Vec::new();
     for kind in UnitKind::ALL {
-        let (table, w, cases) = cases(kind, 0x1e55_0_2026, false);
+        let (table, w, cases) = cases(kind, 0x0001_e550_2026, false);
         for (n, (case, expected)) in cases.iter().enumerate() {
             let mut h = Host::new(kind);
             assert_eq!(h.setup(), FMI2_OK);
@@ -568,7 +567,7 @@ fn interleaved_gets_and_sets_in_initialization_mode_give_the_plain_order_results
 fn reset_and_fmu_states_around_initialization_mode_give_the_plain_order_results() {
     let mut failures = Vec::new();
     for kind in UnitKind::ALL {
-        let (table, w, cases) = cases(kind, 0x5747_e_2026, false);
+        let (table, w, cases) = cases(kind, 0x0005_747e_2026, false);
         for (n, (case, expected)) in cases.iter().enumerate() {
             let what = format!("{kind} case {n}");
             let mut h = Host::new(kind);
@@ -632,7 +631,7 @@ fn interleaved_gets_and_sets_of_inputs_between_steps_give_the_plain_order_result
     const WARM: usize = 30;
     let mut failures = Vec::new();
     for kind in UnitKind::ALL {
-        let (table, w, cases) = cases(kind, 0xfeed_7_2026, true);
+        let (table, w, cases) = cases(kind, 0x000f_eed7_2026, true);
         for (n, (case, _)) in cases.iter().enumerate() {
             let what = format!("{kind} case {n}");
             let mut records = Vec::new();

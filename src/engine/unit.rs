@@ -14,7 +14,8 @@
 //! With `engine.plant = external` the `plant.*` inputs carry the plant state and the `cmd.*`
 //! outputs (direct feedthrough) the CoP and torques to apply; with `internal` they are ignored.
 //! Inputs reach the engine lazily: [`EngineUnit::refresh`] (before outputs are read) or the next
-//! step sends whatever changed, so outputs read after setting inputs reflect them.
+//! step sends whatever changed, so outputs read after setting inputs reflect them. The FMU
+//! refreshes a copy for reads, so only the values an input has at the step count.
 //! `stop_on_fall` ends the run at a fall as for the model units.
 
 use std::sync::Arc;
