@@ -343,9 +343,16 @@ pub trait Unit: Snapshot + Clone + PartialEq + std::fmt::Debug + Send + 'static 
     /// Whether [`Unit::initialize`] has built the simulation.
     fn is_initialized(&self) -> bool;
     /// Brings outputs up to date with inputs set since the last step (direct feedthrough);
-    /// called before outputs are read. The default has nothing to do.
+    /// called before outputs are read (the FMU calls it on a copy, so reads never move the
+    /// run) and at the start of a step. The default has nothing to do.
     fn refresh(&mut self) -> Result<(), UnitError> {
         Ok(())
+    }
+    /// Whether inputs set since the last step still wait to reach the simulation, so that
+    /// [`Unit::refresh`] would change the unit (outputs read then are computed on a copy, see
+    /// the FMU crate). The default applies inputs as they are set: none wait.
+    fn has_pending_inputs(&self) -> bool {
+        false
     }
     /// Advances by `h` s (positive, finite).
     fn do_step(&mut self, h: f64) -> Result<StepReport, UnitError>;

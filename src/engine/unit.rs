@@ -14,7 +14,8 @@
 //! With `engine.plant = external` the `plant.*` inputs carry the plant state and the `cmd.*`
 //! outputs (direct feedthrough) the CoP and torques to apply; with `internal` they are ignored.
 //! Inputs reach the engine lazily: [`EngineUnit::refresh`] (before outputs are read) or the next
-//! step sends whatever changed, so outputs read after setting inputs reflect them.
+//! step sends whatever changed, so outputs read after setting inputs reflect them. The FMU
+//! refreshes a copy for reads, so only the values an input has at the step count.
 //! `stop_on_fall` ends the run at a fall as for the model units.
 
 use std::sync::Arc;
@@ -899,7 +900,12 @@ impl EngineUnit {
         lookup(&self.variables, t, vr)
     }
 
-    /// Builds the engine from the configuration at time `t0`.
+    /// Builds the engine from the configuration and inputs at time `t0`.
+    ///
+    /// Everything the run remembers between calls starts here as in a fresh unit, so the
+    /// result depends only on the values set, however often the unit was built before: the
+    /// edge detectors are cleared (a `command.start` held true is the rising edge that starts
+    /// the walk, as documented), the walking command counts as never sent.
     pub fn initialize(&mut self, t0: f64) -> Result<(), UnitError> {
         let mut engine = WalkingEngine::new(self.config, self.params, t0)?;
         if self.config.plant == PlantKind::External {
@@ -907,6 +913,7 @@ impl EngineUnit {
         }
         self.engine = Some(engine);
         self.sent = [f64::NAN; 4];
+        self.last_edges = [false; 2];
         self.apply_inputs()?;
         Ok(())
     }
@@ -1303,6 +1310,9 @@ impl Unit for EngineUnit {
     }
     fn refresh(&mut self) -> Result<(), UnitError> {
         EngineUnit::refresh(self)
+    }
+    fn has_pending_inputs(&self) -> bool {
+        self.inputs_dirty
     }
     fn do_step(&mut self, h: f64) -> Result<StepReport, UnitError> {
         EngineUnit::do_step(self, h)
