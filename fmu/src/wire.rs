@@ -91,8 +91,14 @@ pub fn decode(bytes: &[u8], guid: &[u8; 32], template: &AnyUnit) -> Result<RunSt
     }
     let version = r.u32("version")?;
     if version != FORMAT_VERSION {
+        let era = if version < FORMAT_VERSION {
+            "an older build of this FMU wrote it"
+        } else {
+            "a newer build of this FMU wrote it"
+        };
         return Err(format!(
-            "state format version {version}, this build reads {FORMAT_VERSION}"
+            "state format version {version}, this build reads only version {FORMAT_VERSION} \
+             ({era}); get the state again from this FMU"
         ));
     }
     if r.array::<32>("GUID hash")? != *guid {
@@ -210,5 +216,24 @@ mod tests {
             longer.push(0);
             assert!(decode(&longer, &g, &template).is_err());
         }
+    }
+
+    /// A state of an older format (`IPMFMUST` version 2) is refused by its version, with the
+    /// reason, before anything else is read, even when its checksum is valid.
+    #[test]
+    fn an_older_format_version_is_refused_with_a_clear_message() {
+        let kind = UnitKind::Model(ModelKind::Lippfm);
+        let g = guid_hash(&ipm::fmu_package::guid(kind));
+        let mut bytes = encode(&stepped(kind), &g);
+        assert_eq!(bytes[8..12], FORMAT_VERSION.to_le_bytes());
+        bytes[8..12].copy_from_slice(&2u32.to_le_bytes());
+        let body = bytes.len() - CHECKSUM;
+        let sum: [u8; 32] = Sha256::digest(&bytes[..body]).into();
+        bytes[body..].copy_from_slice(&sum);
+        let e = decode(&bytes, &g, &AnyUnit::new(kind)).unwrap_err();
+        assert!(
+            e.contains("state format version 2") && e.contains("older build"),
+            "{e}"
+        );
     }
 }

@@ -126,6 +126,36 @@ struct StudyArgs {
 
 type CliResult = Result<(), Box<dyn std::error::Error>>;
 
+/// The study's progress as a bar on stderr (drawn only when stderr is a terminal).
+struct Bar(indicatif::ProgressBar);
+
+impl Bar {
+    fn new(show: bool) -> Self {
+        if !show {
+            return Bar(indicatif::ProgressBar::hidden());
+        }
+        let bar = indicatif::ProgressBar::new(0);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{spinner} study [{bar:40}] {pos}/{len} runs ({eta} left)",
+        ) {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        Bar(bar)
+    }
+}
+
+impl study::Progress for Bar {
+    fn start(&self, total: u64) {
+        self.0.set_length(total);
+    }
+    fn advance(&self) {
+        self.0.inc(1);
+    }
+    fn finish(&self) {
+        self.0.finish_and_clear();
+    }
+}
+
 impl StudyArgs {
     fn config(&self) -> Result<StudyConfig, Box<dyn std::error::Error>> {
         let models = self
@@ -167,7 +197,6 @@ impl StudyArgs {
             grid,
             params,
             bisection_tol: self.tolerance,
-            progress: !self.quiet,
         };
         cfg.combos()?;
         Ok(cfg)
@@ -181,7 +210,7 @@ fn run_study(
     let cfg = args.config()?;
     study::output::check_writable(out)?;
     let start = Instant::now();
-    let res = study::run_study(&cfg)?;
+    let res = study::run_study_with(&cfg, &Bar::new(!args.quiet))?;
     info!(
         runs = res.cases.len(),
         seconds = start.elapsed().as_secs_f64(),
@@ -253,8 +282,11 @@ fn fresh(path: PathBuf) -> Result<Option<PathBuf>, Box<dyn std::error::Error>> {
 fn record_study_edges(out: &Path, res: &study::StudyResults) -> CliResult {
     let dir = out.join("study");
     let args = ipm::telemetry::cli::StudyTelemetryArgs {
-        record_mcap: fresh(dir.join("edges.mcap"))?,
-        record_rrd: fresh(dir.join("edges.rrd"))?,
+        out: ipm::telemetry::cli::OutputArgs {
+            mcap: fresh(dir.join("edges.mcap"))?,
+            rrd: fresh(dir.join("edges.rrd"))?,
+            rerun_connect: None,
+        },
         run: Some("study".into()),
         ..Default::default()
     };
@@ -288,8 +320,11 @@ fn run_walking_example(out: &Path) -> CliResult {
     #[cfg(feature = "telemetry")]
     {
         let args = ipm::telemetry::cli::CosimTelemetryArgs {
-            record_mcap: fresh(dir.join("walking_lippfm.mcap"))?,
-            record_rrd: fresh(dir.join("walking_lippfm.rrd"))?,
+            out: ipm::telemetry::cli::OutputArgs {
+                mcap: fresh(dir.join("walking_lippfm.mcap"))?,
+                rrd: fresh(dir.join("walking_lippfm.rrd"))?,
+                rerun_connect: None,
+            },
             run: Some("walking".into()),
             publish: false,
             publish_to: String::new(),

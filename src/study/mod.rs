@@ -16,4 +16,7 @@ pub mod summary;
 pub mod theory;
 
 pub use grid::{Axis, Grid, GridError};
-pub use runner::{run_study, Case, CaseResult, Combo, StudyConfig, StudyError, StudyResults};
+pub use runner::{
+    run_study, run_study_with, Case, CaseResult, Combo, NoProgress, Progress, StudyConfig,
+    StudyError, StudyResults,
+};

@@ -1,6 +1,5 @@
 //! Runs the study grid in parallel and collects sorted, deterministic results.
 
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -25,8 +24,6 @@ pub struct StudyConfig {
     pub params: Params,
     /// Bisection tolerance for the largest recoverable velocity, m/s.
     pub bisection_tol: f64,
-    /// Show a progress bar on stderr (hidden when stderr is not a terminal).
-    pub progress: bool,
 }
 
 impl StudyConfig {
@@ -38,7 +35,6 @@ impl StudyConfig {
             grid: Grid::paper(),
             params: Params::default(),
             bisection_tol: 1e-4,
-            progress: false,
         }
     }
 
@@ -151,8 +147,33 @@ pub struct StudyResults {
     pub combos: Vec<Combo>,
 }
 
+/// Told how far a long computation has come, from any thread (the `ipm` command draws a progress
+/// bar from it; the library draws nothing).
+pub trait Progress: Sync {
+    /// The work has `total` items.
+    fn start(&self, _total: u64) {}
+    /// One more item is done.
+    fn advance(&self) {}
+    /// All items are done.
+    fn finish(&self) {}
+}
+
+/// Progress nobody watches.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoProgress;
+
+impl Progress for NoProgress {}
+
 /// Runs the study.
 pub fn run_study(cfg: &StudyConfig) -> Result<StudyResults, StudyError> {
+    run_study_with(cfg, &NoProgress)
+}
+
+/// Runs the study, reporting each finished run and bisection to `progress`.
+pub fn run_study_with(
+    cfg: &StudyConfig,
+    progress: &dyn Progress,
+) -> Result<StudyResults, StudyError> {
     cfg.params.validate()?;
     if !(cfg.bisection_tol.is_finite() && cfg.bisection_tol > 0.0) {
         return Err(StudyError::Tolerance(cfg.bisection_tol));
@@ -173,13 +194,13 @@ pub fn run_study(cfg: &StudyConfig) -> Result<StudyResults, StudyError> {
             })
         })
         .collect();
-    let bar = progress_bar(cfg.progress, (cases.len() + combos.len()) as u64);
+    progress.start((cases.len() + combos.len()) as u64);
     let p = cfg.params;
     let results: Result<Vec<CaseResult>, SetupError> = cases
         .par_iter()
         .map(|&case| {
             let result = run_case(case.model, &p, case.set, case.x0, case.xd0, &mut NoObserver)?;
-            bar.inc(1);
+            progress.advance();
             Ok(CaseResult { case, result })
         })
         .collect();
@@ -188,12 +209,12 @@ pub fn run_study(cfg: &StudyConfig) -> Result<StudyResults, StudyError> {
         .par_iter()
         .map(|&(model, set)| {
             let b = max_recoverable_velocity(model, set, &p, 0.0, cfg.bisection_tol);
-            bar.inc(1);
+            progress.advance();
             b
         })
         .collect();
     let bisections = bisections?;
-    bar.finish_and_clear();
+    progress.finish();
 
     let per_combo = xs.len() * vs.len();
     let summaries = combos
@@ -227,17 +248,4 @@ pub fn run_study(cfg: &StudyConfig) -> Result<StudyResults, StudyError> {
         cases: results,
         combos: summaries,
     })
-}
-
-fn progress_bar(show: bool, len: u64) -> ProgressBar {
-    if !show {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::new(len);
-    if let Ok(style) =
-        ProgressStyle::with_template("{spinner} study [{bar:40}] {pos}/{len} runs ({eta} left)")
-    {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar
 }

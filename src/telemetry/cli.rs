@@ -47,22 +47,52 @@ impl ZenohArgs {
     }
 }
 
+/// Where a command's recordings go: the same flags on `ipm study`, `ipm cosim` and `ipm record`
+/// (the earlier `--record-mcap`/`--record-rrd` still work as hidden aliases).
+#[derive(Args, Debug, Clone, Default)]
+pub struct OutputArgs {
+    /// MCAP file to write (for Foxglove, PlotJuggler; a numbered name if it exists).
+    #[arg(long, alias = "record-mcap", value_name = "FILE")]
+    pub mcap: Option<PathBuf>,
+    /// Rerun .rrd file to write (a numbered name if it exists).
+    #[arg(long, alias = "record-rrd", value_name = "FILE")]
+    pub rrd: Option<PathBuf>,
+    /// Also stream to a running Rerun viewer (default URL: the viewer on this machine,
+    /// rerun+http://127.0.0.1:9876/proxy; start it with `rerun`).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = super::rrd_sink::DEFAULT_VIEWER_URL)]
+    pub rerun_connect: Option<String>,
+}
+
+impl OutputArgs {
+    /// Whether any recording was asked for.
+    pub fn any(&self) -> bool {
+        self.mcap.is_some() || self.rrd.is_some() || self.rerun_connect.is_some()
+    }
+
+    /// The sinks these flags name; `recording` is the Rerun recording id.
+    pub fn sinks(&self, recording: &str) -> Result<Sinks, Box<dyn Error>> {
+        let mut sinks = Sinks::new();
+        if let Some(p) = &self.mcap {
+            sinks.push(Box::new(McapSink::create(p)?));
+        }
+        if let Some(p) = &self.rrd {
+            sinks.push(Box::new(RrdSink::create(p, recording)?));
+        }
+        if let Some(url) = &self.rerun_connect {
+            sinks.push(Box::new(RrdSink::connect(url, recording)?));
+        }
+        Ok(sinks)
+    }
+}
+
 /// `ipm record`: subscribe and write MCAP and/or Rerun files until Ctrl-C or SIGTERM.
 #[derive(Args, Debug, Clone)]
 pub struct RecordArgs {
     /// Key expression to record.
     #[arg(default_value = "ipm/**")]
     pub key_expr: String,
-    /// MCAP file to write (a numbered name if it exists).
-    #[arg(long, value_name = "FILE")]
-    pub mcap: Option<PathBuf>,
-    /// Rerun .rrd file to write (a numbered name if it exists).
-    #[arg(long, value_name = "FILE")]
-    pub rrd: Option<PathBuf>,
-    /// Also stream to a running Rerun viewer (default URL: the viewer on this machine,
-    /// rerun+http://127.0.0.1:9876/proxy; start it with `rerun`).
-    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = super::rrd_sink::DEFAULT_VIEWER_URL)]
-    pub rerun_connect: Option<String>,
+    #[command(flatten)]
+    pub out: OutputArgs,
     /// Instead of recording: salvage this MCAP file (cut short by a crash) into --output.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["mcap", "rrd", "rerun_connect"])]
     pub recover: Option<PathBuf>,
@@ -101,16 +131,7 @@ pub fn record(args: &RecordArgs) -> CliResult {
         );
         return Ok(());
     }
-    let mut sinks = Sinks::new();
-    if let Some(p) = &args.mcap {
-        sinks.push(Box::new(McapSink::create(p)?));
-    }
-    if let Some(p) = &args.rrd {
-        sinks.push(Box::new(RrdSink::create(p, &args.key_expr)?));
-    }
-    if let Some(url) = &args.rerun_connect {
-        sinks.push(Box::new(RrdSink::connect(url, &args.key_expr)?));
-    }
+    let sinks = args.out.sinks(&args.key_expr)?;
     if sinks.is_empty() {
         return Err(
             "nothing to record: give --mcap FILE, --rrd FILE and/or --rerun-connect [URL]".into(),
@@ -145,12 +166,9 @@ pub enum RunsArg {
 /// Telemetry flags of `ipm study`.
 #[derive(Args, Debug, Clone, Default)]
 pub struct StudyTelemetryArgs {
-    /// Record the chosen runs (--record-runs) into this MCAP file.
-    #[arg(long, value_name = "FILE")]
-    pub record_mcap: Option<PathBuf>,
-    /// Record the chosen runs into this Rerun .rrd file.
-    #[arg(long, value_name = "FILE")]
-    pub record_rrd: Option<PathBuf>,
+    /// Recordings of the chosen runs (--record-runs).
+    #[command(flatten)]
+    pub out: OutputArgs,
     /// Which runs to record or publish.
     #[arg(long, value_enum, default_value_t = RunsArg::Edges)]
     pub record_runs: RunsArg,
@@ -174,17 +192,6 @@ fn default_run(prefix: &str) -> String {
     format!("{prefix}-{secs}")
 }
 
-fn file_sinks(mcap: Option<&Path>, rrd: Option<&Path>, run: &str) -> Result<Sinks, Box<dyn Error>> {
-    let mut sinks = Sinks::new();
-    if let Some(p) = mcap {
-        sinks.push(Box::new(McapSink::create(p)?));
-    }
-    if let Some(p) = rrd {
-        sinks.push(Box::new(RrdSink::create(p, run)?));
-    }
-    Ok(sinks)
-}
-
 /// Records and/or publishes the chosen runs of a finished study.
 pub fn after_study(args: &StudyTelemetryArgs, res: &StudyResults) -> CliResult {
     let run = args.run.clone().unwrap_or_else(|| default_run("study"));
@@ -193,11 +200,7 @@ pub fn after_study(args: &StudyTelemetryArgs, res: &StudyResults) -> CliResult {
         RunsArg::Edges => RunSelection::Edges,
         RunsArg::Grid => RunSelection::Grid,
     };
-    let mut sinks = file_sinks(
-        args.record_mcap.as_deref(),
-        args.record_rrd.as_deref(),
-        &run,
-    )?;
+    let mut sinks = args.out.sinks(&run)?;
     if !sinks.is_empty() {
         let recorded = record_study(res, selection, &run, &mut sinks);
         let files = sinks.finish_all();
@@ -234,12 +237,9 @@ pub fn after_study(args: &StudyTelemetryArgs, res: &StudyResults) -> CliResult {
 /// Telemetry flags of `ipm cosim`.
 #[derive(Args, Debug, Clone, Default)]
 pub struct CosimTelemetryArgs {
-    /// Record every communication point into this MCAP file.
-    #[arg(long, value_name = "FILE")]
-    pub record_mcap: Option<PathBuf>,
-    /// Record every communication point into this Rerun .rrd file.
-    #[arg(long, value_name = "FILE")]
-    pub record_rrd: Option<PathBuf>,
+    /// Recordings of every communication point.
+    #[command(flatten)]
+    pub out: OutputArgs,
     /// Run id in keys and files (default: `cosim-<unix time>`).
     #[arg(long = "run", value_name = "ID")]
     pub run: Option<String>,
@@ -274,16 +274,12 @@ impl CosimTelemetryArgs {
 
 /// Records a finished co-simulation's result CSV.
 pub fn after_cosim(args: &CosimTelemetryArgs, csv: &Path) -> CliResult {
-    if args.record_mcap.is_none() && args.record_rrd.is_none() {
+    if !args.out.any() {
         return Ok(());
     }
     let run = args.run.clone().unwrap_or_else(|| default_run("cosim"));
     super::keys::check_chunk("run id", &run)?;
-    let mut sinks = file_sinks(
-        args.record_mcap.as_deref(),
-        args.record_rrd.as_deref(),
-        &run,
-    )?;
+    let mut sinks = args.out.sinks(&run)?;
     let recorded = record_cosim_csv(csv, &run, &mut sinks);
     let files = sinks.finish_all();
     let samples = recorded?;
