@@ -127,6 +127,7 @@ fn wrong_systems_are_rejected_before_the_first_step_with_their_line() {
         ("fmu a FMUS/LIPM.fmu\nfmu b FMUS/LIPM.fmu\nconnect a.fallen -> b.input.cop\nstep 0.01\nstop 1\n", 3, "Boolean"),
         ("fmu a FMUS/LIPM.fmu\nset a.com.x = 1\nstep 0.01\nstop 1\n", 2, "cannot be set"),
         ("fmu a FMUS/LIPM.fmu\nset a.robot.zc = tall\nstep 0.01\nstop 1\n", 2, "needs a number"),
+        ("fmu a FMUS/LIPM.fmu\nstep 0.01\nrecord a.nope\nstop 1\n", 3, "no variable `nope`"),
     ];
     for (text, line, needle) in cases {
         let (dir, spec) = system(text);
@@ -135,7 +136,7 @@ fn wrong_systems_are_rejected_before_the_first_step_with_their_line() {
             .expect_err(text)
             .to_string();
         assert!(
-            err.contains(&format!("line {line}")) && err.contains(needle),
+            err.contains(&format!("system.txt:{line}: ")) && err.contains(needle),
             "{text}: {err}"
         );
         assert!(!csv.exists());

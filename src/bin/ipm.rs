@@ -219,11 +219,16 @@ fn run_fmu(out: &Path) -> CliResult {
     Ok(())
 }
 
-fn run_cosim(system: &Path, out: &Path, stream: Option<ipm::cosim::StreamWiring>) -> CliResult {
+fn run_cosim(
+    system: &Path,
+    out: &Path,
+    stream: Option<ipm::cosim::StreamWiring>,
+    stop: Option<&std::sync::atomic::AtomicBool>,
+) -> CliResult {
     let mut spec = ipm::cosim::SystemSpec::read(system)?;
     spec.stream = stream;
-    let work = out.with_extension("fmus");
-    let res = ipm::cosim::run_system(&spec, out, &work)?;
+    // The FMUs are extracted below the system's temporary folder (TMPDIR) and removed at the end.
+    let res = ipm::cosim::run_system_with(&spec, out, &std::env::temp_dir(), stop)?;
     println!(
         "cosim: {} steps to t = {} s, {} columns in {}{}",
         res.steps,
@@ -234,6 +239,34 @@ fn run_cosim(system: &Path, out: &Path, stream: Option<ipm::cosim::StreamWiring>
             .map_or(String::new(), |s| format!(" (stopped by {s})"))
     );
     Ok(())
+}
+
+/// `ipm cosim` with its recordings: SIGINT/SIGTERM end the run cleanly, and the rows of a run
+/// cut short (failure or signal) are recorded like a finished run's before the error is given.
+#[cfg(feature = "telemetry")]
+fn cosim_command(
+    system: &Path,
+    out: &Path,
+    telemetry: &ipm::telemetry::cli::CosimTelemetryArgs,
+) -> CliResult {
+    let stream = telemetry.stream()?;
+    let stop = ipm::telemetry::cli::stop_flag()?;
+    let res = run_cosim(system, out, stream, Some(&stop));
+    let kept = |e: &Box<dyn std::error::Error>| {
+        e.downcast_ref::<ipm::cosim::CosimError>()
+            .and_then(|e| e.kept())
+            .is_some()
+    };
+    match &res {
+        Ok(()) => ipm::telemetry::cli::after_cosim(telemetry, out)?,
+        Err(e) if kept(e) => {
+            if let Err(r) = ipm::telemetry::cli::after_cosim(telemetry, out) {
+                eprintln!("error: recording the rows kept: {r}");
+            }
+        }
+        Err(_) => {}
+    }
+    res
 }
 
 /// The main job's recordings are regenerated like its other outputs: an old one is replaced
@@ -279,7 +312,7 @@ fn run_walking_example(out: &Path) -> CliResult {
         }
     }
     let csv = dir.join("walking_lippfm.csv");
-    let res = ipm::cosim::run_system(&spec, &csv, &dir.join("walking_lippfm.fmus"))?;
+    let res = ipm::cosim::run_system(&spec, &csv, &std::env::temp_dir())?;
     println!(
         "cosim: {} steps of the walking example in {}",
         res.steps,
@@ -359,16 +392,10 @@ fn main() -> ExitCode {
             telemetry,
         } => {
             #[cfg(feature = "telemetry")]
-            let after = |()| ipm::telemetry::cli::after_cosim(telemetry, out);
-            #[cfg(feature = "telemetry")]
-            let stream = telemetry.stream();
+            let res = cosim_command(system, out, telemetry);
             #[cfg(not(feature = "telemetry"))]
-            let after = Ok;
-            #[cfg(not(feature = "telemetry"))]
-            let stream: Result<_, Box<dyn std::error::Error>> = Ok(None);
-            stream
-                .and_then(|s| run_cosim(system, out, s))
-                .and_then(after)
+            let res = run_cosim(system, out, None, None);
+            res
         }
         #[cfg(feature = "telemetry")]
         Command::Record(args) => ipm::telemetry::cli::record(args),

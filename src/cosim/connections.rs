@@ -36,8 +36,14 @@ pub struct Connection {
 /// A parsed system.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SystemSpec {
+    /// The connection file's name as errors give it.
+    pub file: String,
+    /// The connection file itself, when read from one (`--out` may not overwrite it).
+    pub path: Option<PathBuf>,
     /// `(instance, path)` in file order (also the stepping order).
     pub fmus: Vec<(String, PathBuf)>,
+    /// The line of each `fmu` statement, in the order of `fmus`.
+    pub fmu_lines: Vec<usize>,
     /// `(instance, variable, value text, line)`.
     pub sets: Vec<(String, String, String, usize)>,
     /// Connections.
@@ -48,8 +54,8 @@ pub struct SystemSpec {
     pub start: f64,
     /// Stop time, s.
     pub stop: f64,
-    /// `(instance, variable)` to record; empty means every output.
-    pub record: Vec<(String, String)>,
+    /// `(instance, variable, line)` to record; empty means every output.
+    pub record: Vec<(String, String, usize)>,
     /// Stream every instance that has ipm's `telemetry.*` parameters (not from the file: set
     /// by `ipm cosim --publish`).
     pub stream: Option<StreamWiring>,
@@ -83,16 +89,50 @@ fn split_var(text: &str) -> Option<(String, String)> {
 }
 
 impl SystemSpec {
-    /// Reads and parses a connection file; FMU paths are resolved against its folder.
+    /// Most bytes a connection file may have (a system of thousands of connections is far
+    /// smaller); `ipm cosim /dev/zero` would otherwise read until memory runs out.
+    pub const MAX_BYTES: u64 = 16 << 20;
+
+    /// Reads and parses a connection file (a regular file of at most [`Self::MAX_BYTES`]); FMU
+    /// paths are resolved against its folder.
     pub fn read(path: &Path) -> Result<Self, ConnectionError> {
+        use std::io::Read;
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ConnectionError {
+        let fail = |message: String| ConnectionError {
             file: file.clone(),
             line: 0,
-            message: format!("cannot read: {e}"),
+            message,
+        };
+        let handle = super::importer::open_regular(path).map_err(|e| match e {
+            super::importer::ImportError::NotAFile { kind, .. } => {
+                fail(format!("is {kind}, not a regular file"))
+            }
+            other => fail(format!("cannot read: {other}")),
+        })?;
+        let mut bytes = Vec::new();
+        handle
+            .take(Self::MAX_BYTES + 1)
+            .read_to_end(&mut bytes)
+            .map_err(|e| fail(format!("cannot read: {e}")))?;
+        if bytes.len() as u64 > Self::MAX_BYTES {
+            return Err(fail(format!(
+                "larger than {} bytes: not a connection file",
+                Self::MAX_BYTES
+            )));
+        }
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+            ConnectionError {
+                file: file.clone(),
+                line,
+                message: format!("not UTF-8 text (byte {at})"),
+            }
         })?;
         let base = path.parent().unwrap_or(Path::new("."));
-        Self::parse(&text, base, &file)
+        let mut spec = Self::parse(&text, base, &file)?;
+        spec.path = Some(path.to_path_buf());
+        Ok(spec)
     }
 
     /// Parses connection-file text.
@@ -103,7 +143,10 @@ impl SystemSpec {
             message,
         };
         let mut spec = SystemSpec {
+            file: file.to_string(),
+            path: None,
             fmus: Vec::new(),
+            fmu_lines: Vec::new(),
             sets: Vec::new(),
             connections: Vec::new(),
             step: f64::NAN,
@@ -118,6 +161,8 @@ impl SystemSpec {
                 .filter(|x| x.is_finite())
                 .ok_or_else(|| err(line, format!("`{what}` needs a finite number, got `{v}`")))
         };
+        // A byte-order mark (some Windows editors write one) is not a statement.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         for (i, raw) in text.lines().enumerate() {
             let line = i + 1;
             let content = raw.split('#').next().unwrap_or("").trim();
@@ -133,16 +178,31 @@ impl SystemSpec {
                     let (name, p) = rest
                         .split_once(char::is_whitespace)
                         .ok_or_else(|| err(line, "expected `fmu NAME PATH`".into()))?;
+                    // The name becomes a CSV column prefix and a telemetry unit: no dots (they
+                    // separate instance and variable), no separators, nothing to escape.
                     if name.contains('.') {
                         return Err(err(
                             line,
                             format!("instance name `{name}` must not contain a dot"),
                         ));
                     }
+                    if !name
+                        .chars()
+                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+                    {
+                        return Err(err(
+                            line,
+                            format!(
+                                "instance name `{}` may hold only ASCII letters, digits, `_` and `-`",
+                                name.escape_debug()
+                            ),
+                        ));
+                    }
                     if spec.fmus.iter().any(|(n, _)| n == name) {
                         return Err(err(line, format!("instance `{name}` declared twice")));
                     }
                     spec.fmus.push((name.to_string(), base.join(p.trim())));
+                    spec.fmu_lines.push(line);
                 }
                 "set" => {
                     let (lhs, value) = rest
@@ -175,9 +235,9 @@ impl SystemSpec {
                 "start" => spec.start = number(line, "start", rest)?,
                 "stop" => spec.stop = number(line, "stop", rest)?,
                 "record" => {
-                    let v = split_var(rest)
+                    let (inst, var) = split_var(rest)
                         .ok_or_else(|| err(line, format!("`{rest}` is not INSTANCE.VARIABLE")))?;
-                    spec.record.push(v);
+                    spec.record.push((inst, var, line));
                 }
                 other => return Err(err(line, format!("unknown statement `{other}`"))),
             }

@@ -37,8 +37,11 @@ pub struct Description {
     pub model_name: String,
     /// `guid`.
     pub guid: String,
-    /// `CoSimulation/@modelIdentifier`.
+    /// `CoSimulation/@modelIdentifier`: a plain C identifier (checked), so the library name built
+    /// from it stays inside the archive's `binaries/<platform>/` folder.
     pub model_identifier: String,
+    /// `CoSimulation/@canHandleVariableCommunicationStepSize` (FMI 2.0 default: false).
+    pub variable_step: bool,
     /// `DefaultExperiment/@stepSize`, if given.
     pub step_size: Option<f64>,
     /// Variables by name.
@@ -88,6 +91,22 @@ impl Description {
                 DescriptionError::Missing("CoSimulation/@modelIdentifier missing".into())
             })?
             .to_string();
+        if !is_c_identifier(&model_identifier) {
+            return Err(DescriptionError::Missing(format!(
+                "CoSimulation/@modelIdentifier `{}` is not a C identifier (letters, digits and `_`, not starting with a digit): refused, it names the shared library to load",
+                model_identifier.escape_debug()
+            )));
+        }
+        let variable_step = match cs.attribute("canHandleVariableCommunicationStepSize") {
+            None | Some("false") | Some("0") => false,
+            Some("true") | Some("1") => true,
+            Some(other) => {
+                return Err(DescriptionError::Missing(format!(
+                    "CoSimulation/@canHandleVariableCommunicationStepSize is `{}`, not a boolean",
+                    other.escape_debug()
+                )))
+            }
+        };
         let step_size = root
             .children()
             .find(|n| n.has_tag_name("DefaultExperiment"))
@@ -138,10 +157,21 @@ impl Description {
             model_name: attr("modelName")?,
             guid: attr("guid")?,
             model_identifier,
+            variable_step,
             step_size,
             variables,
         })
     }
+}
+
+/// FMI 2.0 requires the modelIdentifier to be a valid C function-name prefix; anything else
+/// (`..`, `/`, an absolute path, a NUL) could point the loader outside the extracted archive.
+fn is_c_identifier(text: &str) -> bool {
+    let mut chars = text.chars();
+    chars
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
 #[cfg(test)]
@@ -165,7 +195,23 @@ mod tests {
         assert_eq!(d.step_size, Some(0.001));
         assert_eq!(d.variables["u"].vr, 3);
         assert_eq!(d.variables["s"].kind, VarKind::String);
+        assert!(!d.variable_step);
         assert!(Description::parse("<x/>").is_err());
         assert!(Description::parse("<fmiModelDescription").is_err());
+    }
+
+    #[test]
+    fn model_identifiers_that_are_not_c_identifiers_are_refused() {
+        let xml = |id: &str| {
+            format!(
+                r#"<fmiModelDescription fmiVersion="2.0" modelName="M" guid="g"><CoSimulation modelIdentifier="{id}" canHandleVariableCommunicationStepSize="true"/></fmiModelDescription>"#
+            )
+        };
+        let d = Description::parse(&xml("Walking_Engine2")).unwrap();
+        assert!(d.variable_step);
+        for bad in ["../../x", "/tmp/evil", "a/b", "..", "", "9lives", "a.b", "a b", "a&#9;b", "é"] {
+            let e = Description::parse(&xml(bad)).expect_err(bad).to_string();
+            assert!(e.contains("not a C identifier"), "{bad}: {e}");
+        }
     }
 }

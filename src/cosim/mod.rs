@@ -3,7 +3,7 @@
 //!
 //! [`importer`] is the only place in `src/` with `unsafe`: it loads an FMU's shared library and
 //! calls its C functions. [`description`] reads modelDescription.xml, [`connections`] parses the
-//! connection file, [`master`] runs the system and writes CSV.
+//! connection file, [`master`] runs the system and streams the CSV.
 
 pub mod connections;
 pub mod description;
@@ -11,4 +11,4 @@ pub mod importer;
 pub mod master;
 
 pub use connections::{Connection, ConnectionError, StreamWiring, SystemSpec};
-pub use master::{run_system, CosimError, CosimResult};
+pub use master::{run_system, run_system_with, CosimError, CosimResult, Grid, MAX_STEPS};

@@ -76,7 +76,9 @@ pub struct RecordArgs {
     pub zenoh: ZenohArgs,
 }
 
-fn stop_flag() -> Result<Arc<AtomicBool>, Box<dyn Error>> {
+/// A flag raised by SIGINT, SIGTERM or SIGHUP (the process handler; installed once per process),
+/// so a long command can finish its files instead of dying mid-write.
+pub fn stop_flag() -> Result<Arc<AtomicBool>, Box<dyn Error>> {
     let stop = Arc::new(AtomicBool::new(false));
     let s = Arc::clone(&stop);
     // `termination` makes the handler cover SIGTERM and SIGHUP as well as SIGINT.
@@ -272,7 +274,7 @@ impl CosimTelemetryArgs {
     }
 }
 
-/// Records a finished co-simulation's result CSV.
+/// Records a co-simulation's result CSV (of a finished run, or the rows a run cut short kept).
 pub fn after_cosim(args: &CosimTelemetryArgs, csv: &Path) -> CliResult {
     if args.record_mcap.is_none() && args.record_rrd.is_none() {
         return Ok(());

@@ -264,8 +264,8 @@ pub fn publish_study(
 }
 
 /// Records a co-simulation result CSV (`time,inst.var,...`): one unit per instance, every
-/// communication point a sample, units looked up in the model variable tables. The master
-/// writes its CSV at the end of the run, so this runs after it (not live).
+/// communication point a sample, units looked up in the model variable tables. It runs after
+/// the master (not live), on the CSV the master streamed, reading it line by line.
 pub fn record_cosim_csv(
     csv: &Path,
     run_id: &str,
@@ -275,16 +275,18 @@ pub fn record_cosim_csv(
         path: csv.to_path_buf(),
         message,
     };
-    let text = std::fs::read_to_string(csv).map_err(|source| TelemetryError::Io {
+    let io = |source| TelemetryError::Io {
         path: csv.to_path_buf(),
         source,
-    })?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines
+    };
+    // Line by line: the file grows with the run, memory here must not.
+    let file = std::fs::File::open(csv).map_err(io)?;
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(file));
+    let first = lines
         .next()
         .ok_or_else(|| bad("empty file".into()))?
-        .split(',')
-        .collect();
+        .map_err(io)?;
+    let header: Vec<&str> = first.split(',').collect();
     if header.first() != Some(&"time") {
         return Err(bad(format!(
             "first column is `{}`, expected `time`",
@@ -323,6 +325,7 @@ pub fn record_cosim_csv(
     let mut samples = 0;
     let mut values = Vec::new();
     for (n, line) in lines.enumerate() {
+        let line = line.map_err(io)?;
         if line.trim().is_empty() {
             continue;
         }
