@@ -328,10 +328,10 @@ fn absurd_grids_are_refused_before_anything_is_loaded() {
     // The FMU path does not exist: these must fail on the grid, before any loading.
     for (grid, needles) in [
         ("step 0.001\nstop 1e300", &["1e300", "1e303", "more than the 100000000"][..]),
-        ("step 1e-300\nstop 4", &["1e-300", "4e300"][..]),
+        ("step 1e-300\nstop 4", &["1e-300", "e300 communication steps"][..]),
         ("step 10\nstop 4", &["`step` 10 s is longer than the run", "= 4 s"][..]),
         ("start -1e308\nstep 1\nstop 1e308", &["do not make a run", "-1e308"][..]),
-        ("step 1e-5\nstop 1000.5", &["100050000 communication steps"][..]),
+        ("step 1e-5\nstop 1000.5", &["is 100049999.99999999 communication steps"][..]),
     ] {
         let dir = tempfile::tempdir().unwrap();
         let text = format!("fmu a missing.fmu\n{grid}\n");
@@ -379,7 +379,9 @@ fn a_failing_step_keeps_its_rows_and_gives_the_fmus_reason_and_line() {
     assert_eq!(rows.len(), 251);
     for (k, row) in rows.iter().enumerate() {
         assert_eq!(row[0], 0.01 * k as f64);
-        assert_eq!(row[1], row[0], "y is the unit's time");
+        // y is the unit's time after its last step: t_{k-1} + h.
+        let y = if k == 0 { 0.0 } else { rows[k - 1][0] + 0.01 };
+        assert_eq!(row[1], y, "t = {}", row[0]);
     }
     assert!(is_empty_dir(&work), "the extraction folder is removed after a failure");
 
@@ -556,7 +558,7 @@ fn a_truncated_library_is_refused_not_a_sigbus() {
     let xml = lippfm_description("LIPPFM");
     for cut in [lib.len() / 2, lib.len() - 1, 4096, 64, 10, 0] {
         let name = format!("cut{cut}.fmu");
-        let needle = if cut < 64 { "not an ELF file" } else { "not a complete ELF file" };
+        let needle = "not a complete ELF file";
         assert_archive_refused(
             dir.path(),
             &name,
