@@ -63,7 +63,8 @@ fn zip_bytes(entries: &[Entry<'_>]) -> Vec<u8> {
                 zip.write_all(data).expect("write entry");
             }
             Entry::Symlink(name, target) => {
-                zip.add_symlink(*name, *target, options).expect("symlink entry");
+                zip.add_symlink(*name, *target, options)
+                    .expect("symlink entry");
             }
         }
     }
@@ -85,6 +86,13 @@ fn lippfm_description(identifier: &str) -> String {
 /// with). `fail_at` makes fmi2DoStep number N fail, a negative `u` makes fmi2SetReal fail; both
 /// log the reason, as a real FMU does.
 fn fault_fmu(variable_step: bool) -> PathBuf {
+    // Built once for all tests (they run in parallel and must not rewrite a file another reads).
+    static FMUS: OnceLock<[PathBuf; 2]> = OnceLock::new();
+    FMUS.get_or_init(|| [package_fault(false), package_fault(true)])[usize::from(variable_step)]
+        .clone()
+}
+
+fn package_fault(variable_step: bool) -> PathBuf {
     static LIB: OnceLock<PathBuf> = OnceLock::new();
     let lib = LIB.get_or_init(|| {
         let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fault_fmu");
@@ -169,19 +177,45 @@ impl Outcome {
 
     /// Ended by itself (no signal), with 0 or ipm's error code 2 and an error line, no panic.
     fn assert_clean(&self, what: &str) {
-        assert_eq!(self.status.signal(), None, "{what}: killed by a signal\n{}", self.describe());
+        assert_eq!(
+            self.status.signal(),
+            None,
+            "{what}: killed by a signal\n{}",
+            self.describe()
+        );
         let code = self.status.code();
-        assert!(matches!(code, Some(0 | 2)), "{what}: exit code\n{}", self.describe());
-        assert!(!self.stderr.contains("panicked"), "{what}: panic\n{}", self.describe());
+        assert!(
+            matches!(code, Some(0 | 2)),
+            "{what}: exit code\n{}",
+            self.describe()
+        );
+        assert!(
+            !self.stderr.contains("panicked"),
+            "{what}: panic\n{}",
+            self.describe()
+        );
         if code == Some(2) {
-            assert!(self.stderr.contains("error: "), "{what}: no error line\n{}", self.describe());
+            assert!(
+                self.stderr.contains("error: "),
+                "{what}: no error line\n{}",
+                self.describe()
+            );
         }
     }
 
     fn assert_error(&self, what: &str, needle: &str) {
         self.assert_clean(what);
-        assert_eq!(self.status.code(), Some(2), "{what}: should fail\n{}", self.describe());
-        assert!(self.stderr.contains(needle), "{what}: expected `{needle}`\n{}", self.describe());
+        assert_eq!(
+            self.status.code(),
+            Some(2),
+            "{what}: should fail\n{}",
+            self.describe()
+        );
+        assert!(
+            self.stderr.contains(needle),
+            "{what}: expected `{needle}`\n{}",
+            self.describe()
+        );
     }
 }
 
@@ -257,12 +291,20 @@ fn args(items: &[&dyn AsRef<std::ffi::OsStr>]) -> Vec<OsString> {
 /// `ipm cosim SYSTEM --out OUT` where SYSTEM holds `text` (FMUS replaced by the FMU folder).
 fn cosim_text(dir: &Path, text: &str, timeout: Duration) -> (Outcome, PathBuf) {
     let system = dir.join("system.txt");
-    fs::write(&system, text.replace("FMUS", &fmu_dir().display().to_string())).unwrap();
+    fs::write(
+        &system,
+        text.replace("FMUS", &fmu_dir().display().to_string()),
+    )
+    .unwrap();
     let out = dir.join("out.csv");
     let tmp = dir.join("tmp");
     fs::create_dir_all(&tmp).unwrap();
     let o = ipm(&args(&[&"cosim", &system, &"--out", &out]), &tmp, timeout);
-    assert!(is_empty_dir(&tmp), "extraction folder left behind: {:?}", fs::read_dir(&tmp).map(|d| d.count()));
+    assert!(
+        is_empty_dir(&tmp),
+        "extraction folder left behind: {:?}",
+        fs::read_dir(&tmp).map(|d| d.count())
+    );
     (o, out)
 }
 
@@ -300,10 +342,17 @@ fn a_stop_off_the_step_grid_ends_on_stop_with_a_shortened_last_step() {
     let col = header.iter().position(|h| h == "plant.com.x").unwrap();
     let vr = vars.iter().find(|v| v.name == "com.x").unwrap().vr;
     for k in 0..2667 {
-        unit.do_step(if k < 2666 { 0.0015 } else { 4.0 - 2666.0 * 0.0015 })
-            .unwrap();
+        unit.do_step(if k < 2666 {
+            0.0015
+        } else {
+            4.0 - 2666.0 * 0.0015
+        })
+        .unwrap();
     }
-    assert_eq!(unit.get_real(vr).unwrap().to_bits(), rows[2667][col].to_bits());
+    assert_eq!(
+        unit.get_real(vr).unwrap().to_bits(),
+        rows[2667][col].to_bits()
+    );
 }
 
 #[test]
@@ -316,10 +365,18 @@ fn an_fmu_that_cannot_vary_its_step_makes_an_off_grid_stop_an_error_before_stepp
         run_system(&spec, &dir.path().join("o.csv"), &dir.path().join("w"))
     };
     let err = run("0.3").expect_err("0.3 does not divide 1").to_string();
-    for needle in ["0.3", "canHandleVariableCommunicationStepSize", "e.g. 0.25 s", "line 1"] {
+    for needle in [
+        "0.3",
+        "canHandleVariableCommunicationStepSize",
+        "e.g. 0.25 s",
+        "line 1",
+    ] {
         assert!(err.contains(needle), "`{needle}` in: {err}");
     }
-    assert!(!dir.path().join("o.csv").exists(), "refused before the first row");
+    assert!(
+        !dir.path().join("o.csv").exists(),
+        "refused before the first row"
+    );
     assert_eq!(run("0.25").expect("divides").steps, 4);
 }
 
@@ -327,17 +384,32 @@ fn an_fmu_that_cannot_vary_its_step_makes_an_off_grid_stop_an_error_before_stepp
 fn absurd_grids_are_refused_before_anything_is_loaded() {
     // The FMU path does not exist: these must fail on the grid, before any loading.
     for (grid, needles) in [
-        ("step 0.001\nstop 1e300", &["1e300", "1e303", "more than the 100000000"][..]),
-        ("step 1e-300\nstop 4", &["1e-300", "e300 communication steps"][..]),
-        ("step 10\nstop 4", &["`step` 10 s is longer than the run", "= 4 s"][..]),
-        ("start -1e308\nstep 1\nstop 1e308", &["do not make a run", "-1e308"][..]),
-        ("step 1e-5\nstop 1000.5", &["is 100049999.99999999 communication steps"][..]),
+        (
+            "step 0.001\nstop 1e300",
+            &["1e300", "1e303", "more than the 100000000"][..],
+        ),
+        (
+            "step 1e-300\nstop 4",
+            &["1e-300", "e300 communication steps"][..],
+        ),
+        (
+            "step 10\nstop 4",
+            &["`step` 10 s is longer than the run", "= 4 s"][..],
+        ),
+        (
+            "start -1e308\nstep 1\nstop 1e308",
+            &["do not make a run", "-1e308"][..],
+        ),
+        (
+            "step 1e-5\nstop 1000.5",
+            &["is 100049999.99999999 communication steps"][..],
+        ),
     ] {
         let dir = tempfile::tempdir().unwrap();
         let text = format!("fmu a missing.fmu\n{grid}\n");
         let spec = SystemSpec::parse(&text, dir.path(), "system.txt").unwrap();
-        let err = run_system(&spec, &dir.path().join("o.csv"), &dir.path().join("w"))
-            .expect_err(grid);
+        let err =
+            run_system(&spec, &dir.path().join("o.csv"), &dir.path().join("w")).expect_err(grid);
         assert!(matches!(err, CosimError::Grid { .. }), "{grid}: {err}");
         let msg = err.to_string();
         for n in needles {
@@ -383,13 +455,21 @@ fn a_failing_step_keeps_its_rows_and_gives_the_fmus_reason_and_line() {
         let y = if k == 0 { 0.0 } else { rows[k - 1][0] + 0.01 };
         assert_eq!(row[1], y, "t = {}", row[0]);
     }
-    assert!(is_empty_dir(&work), "the extraction folder is removed after a failure");
+    assert!(
+        is_empty_dir(&work),
+        "the extraction folder is removed after a failure"
+    );
 
     // A failing `set` names its line, the value and the FMU's reason, and writes nothing.
-    let text = format!("fmu f {}\nstep 0.1\nset f.u = -1\nstop 1\n", fault.display());
+    let text = format!(
+        "fmu f {}\nstep 0.1\nset f.u = -1\nstop 1\n",
+        fault.display()
+    );
     let spec = SystemSpec::parse(&text, dir.path(), "system.txt").unwrap();
     let csv2 = dir.path().join("set.csv");
-    let msg = run_system(&spec, &csv2, &work).expect_err("u < 0").to_string();
+    let msg = run_system(&spec, &csv2, &work)
+        .expect_err("u < 0")
+        .to_string();
     assert!(
         msg.contains("system.txt:3: setting `f.u` to `-1`: f: fmi2SetReal returned Error: u = -1 must not be negative"),
         "{msg}"
@@ -402,19 +482,43 @@ fn a_failed_run_from_the_command_line_keeps_and_records_its_rows() {
     let dir = tempfile::tempdir().unwrap();
     let fault = fault_fmu(true);
     let system = dir.path().join("system.txt");
-    fs::write(&system, format!("fmu f {}\nset f.fail_at = 40\nstep 0.01\nstop 1\n", fault.display())).unwrap();
+    fs::write(
+        &system,
+        format!(
+            "fmu f {}\nset f.fail_at = 40\nstep 0.01\nstop 1\n",
+            fault.display()
+        ),
+    )
+    .unwrap();
     let (out, mcap) = (dir.path().join("out.csv"), dir.path().join("out.mcap"));
     let tmp = dir.path().join("tmp");
     fs::create_dir_all(&tmp).unwrap();
     let o = ipm(
-        &args(&[&"cosim", &system, &"--out", &out, &"--record-mcap", &mcap, &"--run", &"fault"]),
+        &args(&[
+            &"cosim",
+            &system,
+            &"--out",
+            &out,
+            &"--record-mcap",
+            &mcap,
+            &"--run",
+            &"fault",
+        ]),
         &tmp,
         T,
     );
     o.assert_error("failing step", "injected failure at step 40");
-    assert!(o.stderr.contains("the 41 rows up to t = 0.4 s are kept"), "{}", o.describe());
+    assert!(
+        o.stderr.contains("the 41 rows up to t = 0.4 s are kept"),
+        "{}",
+        o.describe()
+    );
     assert_eq!(csv_rows(&out).1.len(), 41);
-    assert!(o.stdout.contains("recorded 41 communication points"), "{}", o.describe());
+    assert!(
+        o.stdout.contains("recorded 41 communication points"),
+        "{}",
+        o.describe()
+    );
     assert!(fs::metadata(&mcap).is_ok_and(|m| m.len() > 0));
     assert!(is_empty_dir(&tmp));
 }
@@ -446,19 +550,27 @@ fn interrupted_run_keeps_its_rows(sig: &str) {
     let tmp = dir.path().join("tmp");
     fs::create_dir_all(&tmp).unwrap();
     let mut rss = (0, 0);
-    let o = ipm_with(&args(&[&"cosim", &system, &"--out", &out]), &tmp, T, |pid| {
-        let start = Instant::now();
-        while fs::metadata(&out).map_or(0, |m| m.len()) < 1 << 20 {
-            assert!(start.elapsed() < T, "no rows after {T:?}");
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        rss.0 = rss_kib(pid).unwrap_or(0);
-        // Memory must not grow with the run (the old master kept every row: ~16 MB/s).
-        std::thread::sleep(Duration::from_millis(1500));
-        rss.1 = rss_kib(pid).unwrap_or(0);
-        signal(pid, sig);
-    });
-    o.assert_error(sig, "interrupted (SIGINT, SIGTERM or SIGHUP) after the communication point");
+    let o = ipm_with(
+        &args(&[&"cosim", &system, &"--out", &out]),
+        &tmp,
+        T,
+        |pid| {
+            let start = Instant::now();
+            while fs::metadata(&out).map_or(0, |m| m.len()) < 1 << 20 {
+                assert!(start.elapsed() < T, "no rows after {T:?}");
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            rss.0 = rss_kib(pid).unwrap_or(0);
+            // Memory must not grow with the run (the old master kept every row: ~16 MB/s).
+            std::thread::sleep(Duration::from_millis(1500));
+            rss.1 = rss_kib(pid).unwrap_or(0);
+            signal(pid, sig);
+        },
+    );
+    o.assert_error(
+        sig,
+        "interrupted (SIGINT, SIGTERM or SIGHUP) after the communication point",
+    );
     let kept: u64 = o
         .stderr
         .split("; the ")
@@ -467,13 +579,25 @@ fn interrupted_run_keeps_its_rows(sig: &str) {
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("row count in: {}", o.stderr));
     let (_, rows) = csv_rows(&out);
-    assert_eq!(rows.len() as u64, kept, "the CSV holds the rows the error reports");
+    assert_eq!(
+        rows.len() as u64,
+        kept,
+        "the CSV holds the rows the error reports"
+    );
     assert!(kept > 10_000, "{kept} rows");
     for (k, row) in rows.iter().enumerate().step_by(997) {
         assert_eq!(row[0], k as f64 * 1e-5);
     }
-    assert!(is_empty_dir(&tmp), "the extraction folder is removed on {sig}");
-    assert!(rss.0 > 0 && rss.1 < rss.0 + 8 * 1024, "RSS {} kB -> {} kB in 1.5 s", rss.0, rss.1);
+    assert!(
+        is_empty_dir(&tmp),
+        "the extraction folder is removed on {sig}"
+    );
+    assert!(
+        rss.0 > 0 && rss.1 < rss.0 + 8 * 1024,
+        "RSS {} kB -> {} kB in 1.5 s",
+        rss.0,
+        rss.1
+    );
     eprintln!("{sig}: {kept} rows kept; RSS {} kB -> {} kB", rss.0, rss.1);
 }
 
@@ -511,8 +635,15 @@ fn out_naming_an_input_is_refused_and_the_input_kept() {
         o.assert_error("--out an input", needle);
         assert!(o.stderr.contains("refused"), "{}", o.describe());
     }
-    assert_eq!(before, (fs::read(&fmu).unwrap(), fs::read(&system).unwrap()));
-    let o = ipm(&args(&[&"cosim", &system, &"--out", &dir.path().join("ok.csv")]), &tmp, T);
+    assert_eq!(
+        before,
+        (fs::read(&fmu).unwrap(), fs::read(&system).unwrap())
+    );
+    let o = ipm(
+        &args(&[&"cosim", &system, &"--out", &dir.path().join("ok.csv")]),
+        &tmp,
+        T,
+    );
     o.assert_clean("a real output");
     assert_eq!(o.status.code(), Some(0), "{}", o.describe());
     assert!(is_empty_dir(&tmp));
@@ -522,17 +653,32 @@ fn out_naming_an_input_is_refused_and_the_input_kept() {
 fn a_fifo_or_a_folder_is_refused_at_once() {
     let dir = tempfile::tempdir().unwrap();
     let fifo = dir.path().join("pipe.fmu");
-    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
     fs::create_dir(dir.path().join("folder.fmu")).unwrap();
     for (name, needle) in [("pipe.fmu", "is a FIFO"), ("folder.fmu", "is a directory")] {
         let start = Instant::now();
-        let (o, _) = cosim_text(dir.path(), &format!("fmu a {}\nstep 0.1\nstop 1\n", dir.path().join(name).display()), Duration::from_secs(20));
+        let (o, _) = cosim_text(
+            dir.path(),
+            &format!(
+                "fmu a {}\nstep 0.1\nstop 1\n",
+                dir.path().join(name).display()
+            ),
+            Duration::from_secs(20),
+        );
         o.assert_error(name, needle);
         assert!(start.elapsed() < Duration::from_secs(20));
     }
     // The connection file itself.
     let tmp = dir.path().join("tmp");
-    let o = ipm(&args(&[&"cosim", &fifo, &"--out", &dir.path().join("o.csv")]), &tmp, Duration::from_secs(20));
+    let o = ipm(
+        &args(&[&"cosim", &fifo, &"--out", &dir.path().join("o.csv")]),
+        &tmp,
+        Duration::from_secs(20),
+    );
     o.assert_error("a FIFO as connection file", "is a FIFO, not a regular file");
 }
 
@@ -581,20 +727,33 @@ fn symbolic_links_traversal_and_path_identifiers_are_refused() {
     assert_archive_refused(
         dir.path(),
         "md_link.fmu",
-        &[Entry::Symlink("modelDescription.xml", "/etc/passwd"), Entry::File("binaries/linux64/LIPPFM.so", lib)],
+        &[
+            Entry::Symlink("modelDescription.xml", "/etc/passwd"),
+            Entry::File("binaries/linux64/LIPPFM.so", lib),
+        ],
         "entry `modelDescription.xml` is a symbolic link",
     );
     assert_archive_refused(
         dir.path(),
         "so_link.fmu",
-        &[Entry::File("modelDescription.xml", xml.as_bytes()), Entry::Symlink("binaries/linux64/LIPPFM.so", "/usr/lib/x86_64-linux-gnu/libc.so.6")],
+        &[
+            Entry::File("modelDescription.xml", xml.as_bytes()),
+            Entry::Symlink(
+                "binaries/linux64/LIPPFM.so",
+                "/usr/lib/x86_64-linux-gnu/libc.so.6",
+            ),
+        ],
         "is a symbolic link",
     );
     let escape = dir.path().join("escaped.txt");
     assert_archive_refused(
         dir.path(),
         "slip.fmu",
-        &[md, so, Entry::File(&format!("../../../../../../{}", escape.display()), b"x")],
+        &[
+            md,
+            so,
+            Entry::File(&format!("../../../../../../{}", escape.display()), b"x"),
+        ],
         "climbs out with `..`",
     );
     assert!(!escape.exists());
@@ -610,7 +769,10 @@ fn symbolic_links_traversal_and_path_identifiers_are_refused() {
         assert_archive_refused(
             dir.path(),
             "ident.fmu",
-            &[Entry::File("modelDescription.xml", xml.as_bytes()), Entry::File("binaries/linux64/LIPPFM.so", lib)],
+            &[
+                Entry::File("modelDescription.xml", xml.as_bytes()),
+                Entry::File("binaries/linux64/LIPPFM.so", lib),
+            ],
             "is not a C identifier",
         );
     }
@@ -649,7 +811,10 @@ fn extraction_stops_at_its_limits_counting_bytes_written() {
     let zeros = vec![0u8; 2 << 20];
     // One entry expanding past the per-entry limit (2 MiB of zeros: a 2 kB archive).
     let (err, written) = extract_small(zip_bytes(&[Entry::File("big.bin", &zeros)]), limits);
-    assert!(err.contains("entry `big.bin` expands to more than 1048576 bytes"), "{err}");
+    assert!(
+        err.contains("entry `big.bin` expands to more than 1048576 bytes"),
+        "{err}"
+    );
     assert!(written <= (1 << 20) + 1, "{written} bytes written");
 
     // The same entry with headers claiming 100 bytes: the bytes written are what counts.
@@ -668,17 +833,27 @@ fn extraction_stops_at_its_limits_counting_bytes_written() {
     // Several entries within the per-entry limit that together pass the total.
     let part = vec![0u8; 700 << 10];
     let (err, written) = extract_small(
-        zip_bytes(&[Entry::File("a", &part), Entry::File("b", &part), Entry::File("c", &part)]),
+        zip_bytes(&[
+            Entry::File("a", &part),
+            Entry::File("b", &part),
+            Entry::File("c", &part),
+        ]),
         limits,
     );
-    assert!(err.contains("entry `c`") && err.contains("1572864 bytes in all"), "{err}");
+    assert!(
+        err.contains("entry `c`") && err.contains("1572864 bytes in all"),
+        "{err}"
+    );
     assert!(written <= (3 << 19) + 1, "{written} bytes written");
 
     // Too many entries.
     let names: Vec<String> = (0..11).map(|i| format!("f{i}")).collect();
     let entries: Vec<Entry<'_>> = names.iter().map(|n| Entry::File(n, b"x")).collect();
     let (err, written) = extract_small(zip_bytes(&entries), limits);
-    assert!(err.contains("11 entries, more than the 10 allowed"), "{err}");
+    assert!(
+        err.contains("11 entries, more than the 10 allowed"),
+        "{err}"
+    );
     assert_eq!(written, 0);
 }
 
@@ -707,10 +882,43 @@ impl Rng {
 }
 
 const HOSTILE_TOKENS: &[&str] = &[
-    "", "0", "-0", "-1", "nan", "NaN", "inf", "-inf", "1e308", "-1e308", "1e-308", "1e300",
-    "1e-300", "4.0000000001", "0x10", "1_000", "true", "false", "\"", "\"\"", "..", "/",
-    "../../etc/passwd", "/dev/zero", "/etc/passwd", "a.b.c", "é", "\t", "#", "->", "=", "%s%s%n",
-    "engine", "plant_x.", ".x", "\u{feff}", "\0",
+    "",
+    "0",
+    "-0",
+    "-1",
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e308",
+    "-1e308",
+    "1e-308",
+    "1e300",
+    "1e-300",
+    "4.0000000001",
+    "0x10",
+    "1_000",
+    "true",
+    "false",
+    "\"",
+    "\"\"",
+    "..",
+    "/",
+    "../../etc/passwd",
+    "/dev/zero",
+    "/etc/passwd",
+    "a.b.c",
+    "é",
+    "\t",
+    "#",
+    "->",
+    "=",
+    "%s%s%n",
+    "engine",
+    "plant_x.",
+    ".x",
+    "\u{feff}",
+    "\0",
 ];
 
 const HOSTILE_LINES: &[&str] = &[
@@ -759,8 +967,7 @@ fn mutate(base: &[String], rng: &mut Rng) -> String {
             2 => lines.swap(i, rng.below(n)),
             3 => {
                 // Replace one token of a statement.
-                let mut words: Vec<String> =
-                    lines[i].split(' ').map(str::to_string).collect();
+                let mut words: Vec<String> = lines[i].split(' ').map(str::to_string).collect();
                 let w = rng.below(words.len());
                 words[w] = rng.pick(HOSTILE_TOKENS).to_string();
                 lines[i] = words.join(" ");
@@ -773,14 +980,17 @@ fn mutate(base: &[String], rng: &mut Rng) -> String {
             }
             5 => {
                 // A byte of noise somewhere in a line.
-                let noise = *rng.pick(&['\u{0}', '\u{7}', '\r', '=', '.', '>', '"', 'ß', '\u{202e}']);
+                let noise =
+                    *rng.pick(&['\u{0}', '\u{7}', '\r', '=', '.', '>', '"', 'ß', '\u{202e}']);
                 let mut chars: Vec<char> = lines[i].chars().collect();
                 let at = rng.below(chars.len() + 1);
                 chars.insert(at, noise);
                 lines[i] = chars.into_iter().collect();
             }
             _ => {
-                let l = rng.pick(HOSTILE_LINES).replace("FMUS", &fmu_dir().display().to_string());
+                let l = rng
+                    .pick(HOSTILE_LINES)
+                    .replace("FMUS", &fmu_dir().display().to_string());
                 lines.insert(rng.below(n + 1), l);
             }
         }
@@ -813,7 +1023,11 @@ fn mutated_connection_files_end_in_success_or_a_clear_error() {
         let system = dir.path().join(format!("case{case}.txt"));
         fs::write(&system, &text).unwrap();
         let out = dir.path().join(format!("case{case}.csv"));
-        let o = ipm(&args(&[&"cosim", &system, &"--out", &out]), &tmp, Duration::from_secs(30));
+        let o = ipm(
+            &args(&[&"cosim", &system, &"--out", &out]),
+            &tmp,
+            Duration::from_secs(30),
+        );
         let what = format!("case {case}:\n{text}");
         o.assert_clean(&what);
         if o.status.code() == Some(0) {
@@ -823,11 +1037,25 @@ fn mutated_connection_files_end_in_success_or_a_clear_error() {
         } else {
             failed += 1;
             // One line that names the problem: a file, an FMU or a value, never a bare code.
-            let line = o.stderr.lines().find(|l| l.starts_with("error: ")).unwrap_or_default();
-            assert!(line.len() > "error: ".len() + 10, "{what}\n{}", o.describe());
+            let line = o
+                .stderr
+                .lines()
+                .find(|l| l.starts_with("error: "))
+                .unwrap_or_default();
+            assert!(
+                line.len() > "error: ".len() + 10,
+                "{what}\n{}",
+                o.describe()
+            );
         }
         assert!(is_empty_dir(&tmp), "{what}: extraction folder left");
     }
-    eprintln!("fuzz: {ok} ran, {failed} refused or failed cleanly in {:?}", started.elapsed());
-    assert!(ok > 0 && failed > 0, "{ok} ok, {failed} failed: the mutations test both paths");
+    eprintln!(
+        "fuzz: {ok} ran, {failed} refused or failed cleanly in {:?}",
+        started.elapsed()
+    );
+    assert!(
+        ok > 0 && failed > 0,
+        "{ok} ok, {failed} failed: the mutations test both paths"
+    );
 }

@@ -252,14 +252,14 @@ fn cosim_command(
     let stream = telemetry.stream()?;
     let stop = ipm::telemetry::cli::stop_flag()?;
     let res = run_cosim(system, out, stream, Some(&stop));
-    let kept = |e: &Box<dyn std::error::Error>| {
+    let kept = |e: &(dyn std::error::Error + 'static)| {
         e.downcast_ref::<ipm::cosim::CosimError>()
             .and_then(|e| e.kept())
             .is_some()
     };
     match &res {
         Ok(()) => ipm::telemetry::cli::after_cosim(telemetry, out)?,
-        Err(e) if kept(e) => {
+        Err(e) if kept(e.as_ref()) => {
             if let Err(r) = ipm::telemetry::cli::after_cosim(telemetry, out) {
                 eprintln!("error: recording the rows kept: {r}");
             }

@@ -209,7 +209,18 @@ mod tests {
         };
         let d = Description::parse(&xml("Walking_Engine2")).unwrap();
         assert!(d.variable_step);
-        for bad in ["../../x", "/tmp/evil", "a/b", "..", "", "9lives", "a.b", "a b", "a&#9;b", "é"] {
+        for bad in [
+            "../../x",
+            "/tmp/evil",
+            "a/b",
+            "..",
+            "",
+            "9lives",
+            "a.b",
+            "a b",
+            "a&#9;b",
+            "é",
+        ] {
             let e = Description::parse(&xml(bad)).expect_err(bad).to_string();
             assert!(e.contains("not a C identifier"), "{bad}: {e}");
         }

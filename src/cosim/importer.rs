@@ -338,7 +338,9 @@ impl Fmu {
             return Err(ImportError::Library {
                 path: fmu.to_path_buf(),
                 what: lib_name,
-                message: "the archive has no such file (this master runs Linux x86-64/AArch64 binaries)".into(),
+                message:
+                    "the archive has no such file (this master runs Linux x86-64/AArch64 binaries)"
+                        .into(),
             });
         }
         elf_problem(&lib_path).map_err(|message| ImportError::Library {
@@ -509,7 +511,9 @@ fn extract(
     }
     let mut total: u64 = 0;
     for i in 0..zip.len() {
-        let mut entry = zip.by_index(i).map_err(|e| bad(format!("entry {i}: {e}")))?;
+        let mut entry = zip
+            .by_index(i)
+            .map_err(|e| bad(format!("entry {i}: {e}")))?;
         let name = entry.name().escape_debug().to_string();
         // Unix file type bits of the entry's external attributes: only plain files and folders.
         let kind = entry.unix_mode().map_or(0, |m| m & 0o170_000);
@@ -655,9 +659,7 @@ fn elf_problem(path: &Path) -> Result<(), String> {
     }
     let (e_type, machine) = (u16_at(&h, 16), u16_at(&h, 18));
     if e_type != 3 {
-        return Err(format!(
-            "ELF type {e_type}, not a shared object (3)"
-        ));
+        return Err(format!("ELF type {e_type}, not a shared object (3)"));
     }
     if let Some(want) = ELF_MACHINE {
         if machine != want {

@@ -73,7 +73,7 @@ pub enum CosimError {
         /// What the master was doing.
         context: String,
         /// The failed call, with the FMU's reason.
-        source: ImportError,
+        source: Box<ImportError>,
     },
     /// fmi2DoStep failed.
     #[error("{file}:{line}: fmi2DoStep from t = {t} s by h = {h} s: {source}")]
@@ -87,7 +87,7 @@ pub enum CosimError {
         /// Step size, s.
         h: f64,
         /// The failed call, with the FMU's reason.
-        source: ImportError,
+        source: Box<ImportError>,
     },
     /// SIGINT, SIGTERM or SIGHUP arrived (the stop flag was raised).
     #[error("interrupted (SIGINT, SIGTERM or SIGHUP) {}", match .t {
@@ -207,7 +207,7 @@ impl Grid {
             )));
         }
         let n = span / step;
-        if !(n <= MAX_STEPS) {
+        if n.is_nan() || n > MAX_STEPS {
             return Err(fail(format!(
                 "`stop` - `start` = {} s over `step` {} s is {} communication steps, more than the {} allowed: check `step` and `stop`",
                 num(span),
@@ -343,7 +343,7 @@ fn set_text(
         file: spec.file.clone(),
         line,
         context: format!("setting `{}.{}` to `{text}`", inst.name, v.name),
-        source,
+        source: Box::new(source),
     })
 }
 
@@ -487,7 +487,7 @@ pub fn run_system_with(
             file: spec.file.clone(),
             line: fmu_line(i),
             context: format!("loading `{name}`"),
-            source,
+            source: Box::new(source),
         })?;
         fmus.insert(name.clone(), fmu);
     }
@@ -518,7 +518,7 @@ pub fn run_system_with(
                 file: spec.file.clone(),
                 line: fmu_line(i),
                 context: format!("instantiating `{name}`"),
-                source,
+                source: Box::new(source),
             })?;
         instances.push((name.clone(), inst));
     }
@@ -562,7 +562,7 @@ pub fn run_system_with(
                     num(spec.start),
                     num(spec.stop)
                 ),
-                source,
+                source: Box::new(source),
             })?;
     }
     // (instance index, variable, line of its `record` statement or 0 for every output)
@@ -668,8 +668,8 @@ pub fn run_system_with(
 /// The instance whose FMI call failed, if that is what `e` is.
 fn failing_instance(e: &CosimError) -> Option<String> {
     let import = match e {
-        CosimError::Import(e) | CosimError::Call { source: e, .. } => e,
-        CosimError::Step { source: e, .. } => e,
+        CosimError::Import(e) => e,
+        CosimError::Call { source: e, .. } | CosimError::Step { source: e, .. } => &**e,
         _ => return None,
     };
     match import {
@@ -758,7 +758,7 @@ impl<F: Fn() -> bool> Run<'_, F> {
                 file: spec.file.clone(),
                 line,
                 context,
-                source,
+                source: Box::new(source),
             }
         };
         let names: Vec<String> = instances.iter().map(|(n, _)| n.clone()).collect();
@@ -801,7 +801,7 @@ impl<F: Fn() -> bool> Run<'_, F> {
                     line: spec.fmu_lines.get(i).copied().unwrap_or(0),
                     t,
                     h,
-                    source,
+                    source: Box::new(source),
                 })?;
                 if !completed && self.stopped_by.is_none() {
                     let why = inst.take_log();
