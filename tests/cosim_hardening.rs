@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use ipm::cosim::importer::{ExtractLimits, Fmu};
 use ipm::cosim::{run_system, CosimError, SystemSpec};
-use ipm::model::ModelKind;
+use ipm::models::ModelKind;
 use ipm::unit::{model_variables, ModelUnit};
 
 fn fmu_dir() -> &'static Path {
