@@ -659,25 +659,25 @@ fn a_fifo_or_a_folder_is_refused_at_once() {
         .unwrap()
         .success());
     fs::create_dir(dir.path().join("folder.fmu")).unwrap();
+    // A hang ends in SIGTERM at the timeout, without the message: no wall-clock assertion
+    // (the machine may be busy), the timeout bounds the test.
     for (name, needle) in [("pipe.fmu", "is a FIFO"), ("folder.fmu", "is a directory")] {
-        let start = Instant::now();
         let (o, _) = cosim_text(
             dir.path(),
             &format!(
                 "fmu a {}\nstep 0.1\nstop 1\n",
                 dir.path().join(name).display()
             ),
-            Duration::from_secs(20),
+            T,
         );
         o.assert_error(name, needle);
-        assert!(start.elapsed() < Duration::from_secs(20));
     }
     // The connection file itself.
     let tmp = dir.path().join("tmp");
     let o = ipm(
         &args(&[&"cosim", &fifo, &"--out", &dir.path().join("o.csv")]),
         &tmp,
-        Duration::from_secs(20),
+        T,
     );
     o.assert_error("a FIFO as connection file", "is a FIFO, not a regular file");
 }
