@@ -34,6 +34,8 @@ fi
 if [ "${IPM_SKIP_CHECKS:-0}" != "1" ]; then
   step "cargo fmt --check"
   cargo fmt --all -- --check
+  step "no import cycles between modules (scripts/module_cycles.py)"
+  python3 scripts/module_cycles.py
   step "cargo clippy -D warnings"
   cargo clippy --workspace --all-targets --release -- -D warnings
 fi
