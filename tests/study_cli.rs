@@ -193,3 +193,103 @@ fn params_lists_every_parameter() {
         assert!(text.contains(spec.name), "{}", spec.name);
     }
 }
+
+#[test]
+fn unbounded_study_requests_are_refused_before_running() {
+    let dir = tempfile::tempdir().unwrap();
+    // Each axis is within its own limit; the whole study is not.
+    let o = small_study(dir.path(), &["--x0-step", "1e-5", "--xdot0-step", "1e-4"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("runs") && err.contains("allowed"), "{err}");
+    for bad in ["nan", "inf", "-1", "3601"] {
+        let o = small_study(dir.path(), &["--wait-subscriber", bad]);
+        assert!(!o.status.success(), "--wait-subscriber {bad} accepted");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("wait-subscriber") && !err.contains("panicked"),
+            "{bad}: {err}"
+        );
+    }
+}
+
+#[test]
+fn a_tolerance_below_the_float_spacing_still_ends() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ipm"))
+        .args([
+            "study",
+            "--quiet",
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--models",
+            "lipm",
+            "--strategies",
+            "ankle",
+            "--x0-min",
+            "0",
+            "--x0-max",
+            "0",
+            "--xdot0-min",
+            "0",
+            "--xdot0-max",
+            "0",
+            "--tolerance",
+            "1e-300",
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("ipm runs");
+    // Bounded: the old bisection never ended with such a tolerance.
+    let start = std::time::Instant::now();
+    while child.try_wait().expect("wait").is_none() {
+        if start.elapsed() > std::time::Duration::from_secs(300) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the bisection did not end");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let o = child.wait_with_output().expect("ipm ends");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The bracket ends at adjacent floats around the capture-point velocity.
+    let summary = fs::read_to_string(dir.path().join("summary.md")).unwrap();
+    assert!(summary.contains("| LIPM | ankle |"), "{summary}");
+}
+
+#[test]
+fn output_to_pipes_has_no_colour_and_a_closed_pipe_is_not_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = small_study(dir.path(), &[]);
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("study ran"), "{err}");
+    assert!(!err.contains('\u{1b}'), "ANSI escapes in a pipe: {err:?}");
+    // `ipm params | head -1`: the reader goes away after one line.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ipm"))
+        .arg("params")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("ipm runs");
+    drop(child.stdout.take());
+    let o = child.wait_with_output().expect("ipm ends");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "exit {:?}: {err}", o.status);
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn fmu_into_a_file_says_it_cannot_write_the_fmus() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    fs::write(&file, b"x").unwrap();
+    let o = ipm(&["fmu", "--out", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("cannot write the FMUs") && err.contains("a-file"),
+        "{err}"
+    );
+    assert_eq!(fs::read(&file).unwrap(), b"x");
+}

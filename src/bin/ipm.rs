@@ -240,7 +240,13 @@ fn run_study(
 }
 
 fn run_fmu(out: &Path) -> CliResult {
-    study::output::check_writable(out)?;
+    // Checked before the (long) build; the message says what was being written.
+    study::output::check_writable(out).map_err(|e| match e {
+        study::output::OutputError::Io { path, source } => {
+            format!("cannot write the FMUs into {}: {source}", path.display())
+        }
+        other => other.to_string(),
+    })?;
     let files = ipm::fmu_package::build_and_package(out)?;
     for f in &files {
         println!("fmu: {}", f.display());
@@ -368,30 +374,45 @@ fn run_walking_example(out: &Path) -> CliResult {
 }
 
 fn list_params() -> CliResult {
-    println!(
-        "{:28} {:>10} {:8} {:>22}  meaning",
-        "name", "default", "unit", "range"
-    );
-    for s in PARAMS {
-        let low = match s.lower {
-            ipm::params::Lower::Inclusive => "[",
-            ipm::params::Lower::Exclusive => "(",
-        };
-        println!(
-            "{:28} {:>10} {:8} {:>22}  {}",
-            s.name,
-            s.default,
-            s.unit,
-            format!("{low}{}, {}]", s.min, s.max),
-            s.description
-        );
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    let written = (|| -> std::io::Result<()> {
+        writeln!(
+            out,
+            "{:28} {:>10} {:8} {:>22}  meaning",
+            "name", "default", "unit", "range"
+        )?;
+        for s in PARAMS {
+            let low = match s.lower {
+                ipm::params::Lower::Inclusive => "[",
+                ipm::params::Lower::Exclusive => "(",
+            };
+            writeln!(
+                out,
+                "{:28} {:>10} {:8} {:>22}  {}",
+                s.name,
+                s.default,
+                s.unit,
+                format!("{low}{}, {}]", s.min, s.max),
+                s.description
+            )?;
+        }
+        out.flush()
+    })();
+    match written {
+        // A reader that stopped early (`ipm params | head`) is not an error.
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
     }
-    Ok(())
 }
 
 fn main() -> ExitCode {
+    // Colour only on a terminal, and never with NO_COLOR set (https://no-color.org).
+    let colour = std::io::IsTerminal::is_terminal(&std::io::stderr())
+        && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty());
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
+        .with_ansi(colour)
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )

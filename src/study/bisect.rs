@@ -61,6 +61,10 @@ pub fn max_recoverable_velocity(
     } else {
         while hi - lo > tol {
             let mid = 0.5 * (lo + hi);
+            // A tolerance below the float spacing would never be met: stop at adjacent floats.
+            if mid <= lo || mid >= hi {
+                break;
+            }
             if ok(mid)? {
                 lo = mid;
             } else {

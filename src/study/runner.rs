@@ -59,9 +59,23 @@ impl StudyConfig {
         if out.is_empty() {
             return Err(StudyError::Empty);
         }
+        // Every run's result is kept for the maps and tables: bound the whole study, not only
+        // each axis.
+        let runs = out.len().saturating_mul(self.grid.len());
+        if runs > MAX_RUNS {
+            return Err(StudyError::TooManyRuns {
+                runs,
+                pairs: out.len(),
+                points: self.grid.len(),
+            });
+        }
         Ok(out)
     }
 }
+
+/// Most runs one study may hold (each keeps its result for the maps and tables: a few hundred
+/// bytes apiece, so about 1 GB at this bound).
+pub const MAX_RUNS: usize = 4_000_000;
 
 /// Why a study could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -81,6 +95,16 @@ pub enum StudyError {
     /// Bad bisection tolerance.
     #[error("bisection tolerance must be a positive finite number, got {0}")]
     Tolerance(f64),
+    /// More runs than a study may hold.
+    #[error("the study would have {runs} runs ({pairs} model and strategy pairs x {points} grid points), more than the {max} allowed: use a coarser grid or fewer models", max = MAX_RUNS)]
+    TooManyRuns {
+        /// Runs it would have.
+        runs: usize,
+        /// (model, set) pairs.
+        pairs: usize,
+        /// Grid points per pair.
+        points: usize,
+    },
 }
 
 /// One grid point of one (model, set).

@@ -181,10 +181,36 @@ pub struct StudyTelemetryArgs {
     #[arg(long, value_name = "ID")]
     pub run: Option<String>,
     /// With --publish: wait up to this long (s) for a subscriber before each unit.
-    #[arg(long, value_name = "SECONDS", default_value_t = 2.0)]
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 2.0,
+        value_parser = wait_seconds,
+        allow_hyphen_values = true
+    )]
     pub wait_subscriber: f64,
     #[command(flatten)]
     pub zenoh: ZenohArgs,
+}
+
+/// `--wait-subscriber`: a number of seconds in [0, 3600] (NaN, infinities and negatives are
+/// refused, not clamped).
+fn wait_seconds(text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number of seconds"))?;
+    wait_duration(v).map(|_| v)
+}
+
+fn wait_duration(seconds: f64) -> Result<Duration, String> {
+    if (0.0..=3600.0).contains(&seconds) {
+        Ok(Duration::from_secs_f64(seconds))
+    } else {
+        Err(format!(
+            "--wait-subscriber {seconds} s is not in [0, 3600] s"
+        ))
+    }
 }
 
 fn default_run(prefix: &str) -> String {
@@ -217,7 +243,7 @@ pub fn after_study(args: &StudyTelemetryArgs, res: &StudyResults) -> CliResult {
     if args.publish {
         let session = TelemetrySession::open(&args.zenoh.options(), Role::Publisher)?;
         let mut cfg = PublisherConfig::new(run.clone(), "unit");
-        cfg.wait_for_subscriber = Duration::from_secs_f64(args.wait_subscriber.clamp(0.0, 3600.0));
+        cfg.wait_for_subscriber = wait_duration(args.wait_subscriber)?;
         let stats = publish_study(res, selection, &session, &cfg);
         session.close();
         let stats = stats?;

@@ -116,6 +116,13 @@ def run_fmpy_master(spec, extracted, descriptions):
         slaves[n].enterInitializationMode()
         slaves[n].exitInitializationMode()
     links = [(a, tables[a][x], b, tables[b][y]) for a, x, b, y in spec["connect"]]
+    return step_and_record(spec, names, slaves, tables, links)
+
+
+def step_and_record(spec, names, slaves, tables, links):
+    """Steps initialised slaves as `ipm cosim` does (read every connected output, set the inputs,
+    record the row, then doStep every instance in file order), frees them, and returns the CSV
+    header and rows."""
     record = [(i, tables[i][v]) for i, v in spec["record"]]
     n_steps = round((spec["stop"] - spec["start"]) / spec["step"])
     rows, k, t = [], 0, spec["start"]

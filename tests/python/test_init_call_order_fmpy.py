@@ -20,7 +20,15 @@ import math
 import pathlib
 
 from fmu_support import ENGINE, instantiate, slave
-from test_cosim_fmpy import Var, get, run_ipm_cosim, set_text, set_value, system_file
+from test_cosim_fmpy import (
+    Var,
+    get,
+    run_ipm_cosim,
+    set_text,
+    set_value,
+    step_and_record,
+    system_file,
+)
 
 ROUNDS = 3
 
@@ -52,24 +60,7 @@ def run_connecting_master(spec, extracted, descriptions, rounds=ROUNDS):
             initial[(b_name, y_name)] = value
     for n in names:
         slaves[n].exitInitializationMode()
-    record = [(i, tables[i][v]) for i, v in spec["record"]]
-    n_steps = round((spec["stop"] - spec["start"]) / spec["step"])
-    rows, k, t = [], 0, spec["start"]
-    while True:
-        values = [get(slaves[a], x) for a, x, _, _ in links]
-        for (_, _, b, y), value in zip(links, values):
-            set_value(slaves[b], y, value)
-        rows.append([t] + [get(slaves[i], v) for i, v in record])
-        if k == n_steps:
-            break
-        for n in names:
-            slaves[n].doStep(currentCommunicationPoint=t, communicationStepSize=spec["step"])
-        k += 1
-        t = spec["start"] + k * spec["step"]
-    for n in names:
-        slaves[n].terminate()
-        slaves[n].freeInstance()
-    header = ["time"] + [f"{i}.{v}" for i, v in spec["record"]]
+    header, rows = step_and_record(spec, names, slaves, tables, links)
     return header, rows, initial
 
 
