@@ -45,6 +45,14 @@ pub fn recover_mcap(input: &Path, output: &Path) -> Result<Recovered, TelemetryE
         path: input.to_path_buf(),
         source,
     })?;
+    // Refused before an output exists: a file that does not start like an MCAP has nothing
+    // to salvage (a crash cuts files at the end, never at the start).
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(TelemetryError::Mcap {
+            path: input.to_path_buf(),
+            message: "not an MCAP file (it does not start with the MCAP magic)".into(),
+        });
+    }
     let (file, path) = create_new_file(output)?;
     let mcap_err = |e: mcap::McapError| TelemetryError::Mcap {
         path: path.clone(),
@@ -143,4 +151,20 @@ pub fn recover_mcap(input: &Path, output: &Path) -> Result<Recovered, TelemetryE
         metadata,
         stopped_at,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_that_is_not_mcap_is_refused_and_nothing_is_written() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let input = dir.path().join("notes.mcap");
+        std::fs::write(&input, b"plain text, not a recording\n").expect("write");
+        let out = default_output(&input);
+        let e = recover_mcap(&input, &out).expect_err("not an MCAP file");
+        assert!(e.to_string().contains("not an MCAP file"), "{e}");
+        assert!(!out.exists(), "no output for a refused input");
+    }
 }

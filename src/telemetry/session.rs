@@ -24,6 +24,22 @@ pub enum Role {
     Publisher,
 }
 
+/// Whether an endpoint (`tcp/HOST:PORT`) listens on a loopback address only (127.0.0.0/8,
+/// `[::1]`, `localhost`).
+pub fn is_loopback_endpoint(endpoint: &str) -> bool {
+    let address = endpoint.split_once('/').map_or(endpoint, |(_, a)| a);
+    let address = address.split('#').next().unwrap_or(address);
+    let host = match address.rsplit_once(':') {
+        Some((h, _)) => h,
+        None => address,
+    };
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    host == "localhost"
+        || host
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
 /// Where a session listens and connects.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct ZenohOptions {
@@ -95,6 +111,12 @@ impl ZenohOptions {
                     reason: err.to_string(),
                 })?;
         }
+        for e in listen.iter().filter(|e| !is_loopback_endpoint(e)) {
+            tracing::warn!(
+                "listening on {e}: reachable from other machines, with no authentication or \
+                 encryption in this build (TCP only); see docs/telemetry.md, \"Beyond this machine\""
+            );
+        }
         let json = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
         c.insert_json5("listen/endpoints", &json(&listen))
             .map_err(zerr("setting listen/endpoints".into()))?;
@@ -138,6 +160,26 @@ impl TelemetrySession {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn only_loopback_endpoints_count_as_loopback() {
+        for e in [
+            "tcp/127.0.0.1:7447",
+            "tcp/127.8.0.1:1",
+            "tcp/[::1]:7447",
+            "tcp/localhost:7447",
+        ] {
+            assert!(super::is_loopback_endpoint(e), "{e}");
+        }
+        for e in [
+            "tcp/0.0.0.0:7447",
+            "tcp/[::]:7447",
+            "tcp/10.0.0.3:7447",
+            "tcp/example.org:1",
+        ] {
+            assert!(!super::is_loopback_endpoint(e), "{e}");
+        }
+    }
+
     use super::*;
 
     #[test]
