@@ -251,21 +251,17 @@ mod tests {
             assert_eq!(ModelKind::ALL[i], kind);
             assert_eq!(kind.info().tag, tag);
         }
+        // The shipped registry's error text, as it read before the registry existed.
+        #[cfg(not(feature = "test-model"))]
         assert_eq!(
             UnknownModel("x".into()).to_string(),
-            if ModelKind::COUNT == 6 {
-                "unknown model `x`; expected one of ip, lipm, tmipm, mmipm, lippfm, elippfm"
-                    .to_string()
-            } else {
-                format!(
-                    "unknown model `x`; expected one of {}",
-                    ModelKind::name_list(", ", ", ")
-                )
-            }
+            "unknown model `x`; expected one of ip, lipm, tmipm, mmipm, lippfm, elippfm"
         );
-        assert_eq!(
-            ModelKind::name_list(", ", " or ").matches(" or ").count(),
-            1
+        let list = ModelKind::name_list(", ", " or ");
+        let last = ModelKind::ALL[ModelKind::COUNT - 1].name();
+        assert!(
+            list.ends_with(&format!(" or {last}")) && list.matches(" or ").count() == 1,
+            "{list}"
         );
     }
 }
