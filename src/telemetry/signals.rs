@@ -2,6 +2,9 @@
 //! from the sample, and the events a sample sequence implies (push start/end, recovered,
 //! fallen).
 
+use std::collections::HashMap;
+use std::sync::OnceLock;
+
 use crate::models::ModelKind;
 use crate::run::Sample;
 use crate::unit::{model_variables, Binding, InputField, OutputField};
@@ -42,34 +45,47 @@ pub fn sample_values(s: &Sample) -> [f64; SAMPLE_SLOTS] {
 /// Length of [`sample_values`]; its last slot is NaN (for signals a sample does not carry).
 pub const SAMPLE_SLOTS: usize = 16;
 
+/// Slot in [`sample_values`] of what a table row is bound to, if a sample carries it.
+fn binding_slot(binding: Binding) -> Option<usize> {
+    match binding {
+        Binding::Out(f) => Some(match f {
+            OutputField::X => 0,
+            OutputField::Xd => 1,
+            OutputField::Z => 2,
+            OutputField::Zd => 3,
+            OutputField::Zmp => 4,
+            OutputField::Cp => 5,
+            OutputField::Cmp => 6,
+            OutputField::ThetaW => 7,
+            OutputField::ThetaWDot => 8,
+            OutputField::AppliedCop => 9,
+            OutputField::AppliedTau => 10,
+            OutputField::AppliedZdd => 11,
+            OutputField::Recovered => 12,
+            OutputField::Fallen => 13,
+        }),
+        Binding::In(InputField::Push) => Some(14),
+        _ => None,
+    }
+}
+
 /// Slot in [`sample_values`] of a signal name of a model's variable table (the NaN slot for
-/// any other name).
+/// any other name). The name-to-slot map is built once from every registered table (the first
+/// table naming a variable decides), not per call: every recorded unit asks for each signal.
 pub fn sample_slot(name: &str) -> usize {
-    let slot = ModelKind::ALL
-        .into_iter()
-        .flat_map(model_variables)
-        .find(|v| v.name == name)
-        .and_then(|v| match v.binding {
-            Binding::Out(f) => Some(match f {
-                OutputField::X => 0,
-                OutputField::Xd => 1,
-                OutputField::Z => 2,
-                OutputField::Zd => 3,
-                OutputField::Zmp => 4,
-                OutputField::Cp => 5,
-                OutputField::Cmp => 6,
-                OutputField::ThetaW => 7,
-                OutputField::ThetaWDot => 8,
-                OutputField::AppliedCop => 9,
-                OutputField::AppliedTau => 10,
-                OutputField::AppliedZdd => 11,
-                OutputField::Recovered => 12,
-                OutputField::Fallen => 13,
-            }),
-            Binding::In(InputField::Push) => Some(14),
-            _ => None,
-        });
-    slot.unwrap_or(SAMPLE_SLOTS - 1)
+    static SLOTS: OnceLock<HashMap<String, Option<usize>>> = OnceLock::new();
+    let slots = SLOTS.get_or_init(|| {
+        let mut map = HashMap::new();
+        for v in ModelKind::ALL.into_iter().flat_map(model_variables) {
+            map.entry(v.name).or_insert(binding_slot(v.binding));
+        }
+        map
+    });
+    slots
+        .get(name)
+        .copied()
+        .flatten()
+        .unwrap_or(SAMPLE_SLOTS - 1)
 }
 
 /// The signals a model's unit streams: every output of its variable table (`com.x`, ...,
