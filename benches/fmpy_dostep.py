@@ -10,7 +10,7 @@ and prints microseconds per call. Compare with the native numbers of
 with --core-ns to get the FMI/fmpy overhead in percent.
 
 Usage: python benches/fmpy_dostep.py [--steps N] [--core-ns NS] [--models LIPM,ELIPPFM]
-FMUs: IPM_FMU_DIR, else built with cargo (ipm-fmu-package) into a temporary folder.
+FMUs: IPM_FMU_DIR, else packaged with `cargo run --release -- fmu` into a temporary folder.
 """
 
 import argparse
@@ -33,7 +33,7 @@ def fmu_dir():
         return pathlib.Path(given)
     out = pathlib.Path(tempfile.mkdtemp(prefix="ipm-fmpy-bench-"))
     cargo = os.environ.get("CARGO", "cargo")
-    subprocess.run([cargo, "run", "--release", "-p", "ipm-fmu", "--bin", "ipm-fmu-package", "--", str(out)], cwd=REPO, check=True)
+    subprocess.run([cargo, "run", "--release", "--", "fmu", "--out", str(out)], cwd=REPO, check=True)
     return out
 
 

@@ -18,12 +18,12 @@ use ipm::run::{Control, Observer, Sample, Simulator};
 use ipm::strategy::StrategySet;
 use ipm::telemetry::mcap_sink::McapSink;
 use ipm::telemetry::recorder::RecorderConfig;
-use ipm::telemetry::rrd_sink::RrdSink;
 use ipm::telemetry::sink::{Sink, Sinks};
 use ipm::telemetry::StateBatch;
 use ipm::telemetry::{
     model_signals, Publisher, PublisherConfig, Recorder, Role, TelemetrySession, ZenohOptions,
 };
+use ipm_viewer::RrdSink;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 

@@ -7,13 +7,14 @@
 //!
 //! Data flow: [`params::Params`] -> [`models::Model`] -> [`run::Simulator`] (RK4 +
 //! [`strategy::balance`] + recovery monitor) -> [`run::Observer`]s and [`study`] outputs.
-//! The FMI export boundary is the `ipm-fmu` crate; the only FFI here is the co-simulation
-//! master's FMU importer ([`cosim::importer`]).
+//! Everything FMI (the export, the co-simulation master and its importer, the `.fmu` packaging)
+//! is the `ipm-fmu` crate, what the Rerun viewer shows is `ipm-viewer`, and the `ipm` command is
+//! `ipm-cli`: this crate has no FFI, no `unsafe` and no command-line code.
+
+#![forbid(unsafe_code)]
 
 pub mod capture;
-pub mod cosim;
 pub mod engine;
-pub mod fmu_package;
 pub mod integrate;
 pub mod model;
 pub mod models;

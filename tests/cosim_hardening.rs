@@ -15,10 +15,10 @@ use std::process::{Command, ExitStatus, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-use ipm::cosim::importer::{ExtractLimits, Fmu};
-use ipm::cosim::{run_system, CosimError, SystemSpec};
 use ipm::models::ModelKind;
 use ipm::unit::{model_variables, ModelUnit};
+use ipm_fmu::cosim::importer::{ExtractLimits, Fmu};
+use ipm_fmu::cosim::{run_system, CosimError, SystemSpec};
 
 fn fmu_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
@@ -27,7 +27,7 @@ fn fmu_dir() -> &'static Path {
             return PathBuf::from(dir);
         }
         let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cosim_hardening_fmus");
-        ipm::fmu_package::build_and_package(&dir).expect("build and package the FMUs");
+        ipm_fmu::package::build_and_package(&dir).expect("build and package the FMUs");
         dir
     })
 }
@@ -76,7 +76,7 @@ fn write_zip(path: &Path, entries: &[Entry<'_>]) {
 }
 
 fn lippfm_description(identifier: &str) -> String {
-    ipm::fmu_package::model_description(ModelKind::Lippfm).replace(
+    ipm_fmu::package::model_description(ModelKind::Lippfm).replace(
         "modelIdentifier=\"LIPPFM\"",
         &format!("modelIdentifier=\"{identifier}\""),
     )
@@ -98,7 +98,7 @@ fn package_fault(variable_step: bool) -> PathBuf {
         let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fault_fmu");
         fs::create_dir_all(&dir).expect("fault folder");
         let lib = dir.join("Fault.so");
-        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fault_fmu.c");
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/fault_fmu.c");
         let status = Command::new(std::env::var_os("CC").unwrap_or_else(|| "cc".into()))
             .args(["-shared", "-fPIC", "-O1", "-o"])
             .arg(&lib)
@@ -1001,7 +1001,7 @@ fn mutate(base: &[String], rng: &mut Rng) -> String {
 #[test]
 fn mutated_connection_files_end_in_success_or_a_clear_error() {
     let example = fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/cosim/walking_lippfm.txt"),
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/cosim/walking_lippfm.txt"),
     )
     .unwrap();
     // The shipped system, 0.2 s long, statements only (comments would dilute the mutations).

@@ -6,9 +6,9 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use ipm::cosim::{run_system, SystemSpec};
 use ipm::models::ModelKind;
 use ipm::unit::{model_variables, Causality, ModelUnit, Start};
+use ipm_fmu::cosim::{run_system, SystemSpec};
 
 fn fmu_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
@@ -17,7 +17,7 @@ fn fmu_dir() -> &'static Path {
             return PathBuf::from(dir);
         }
         let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cosim_fmus");
-        ipm::fmu_package::build_and_package(&dir).expect("build and package the FMUs");
+        ipm_fmu::package::build_and_package(&dir).expect("build and package the FMUs");
         dir
     })
 }

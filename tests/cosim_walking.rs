@@ -1,5 +1,5 @@
 //! The shipped co-simulation example (`examples/cosim/walking_lippfm.txt`: WalkingEngine.fmu
-//! with an external plant on two LIPPFM.fmu instances) run by `ipm::cosim::run_system`, against
+//! with an external plant on two LIPPFM.fmu instances) run by `ipm_fmu::cosim::run_system`, against
 //! the same system built in-process from the library: a `WalkingEngine` with an external plant and
 //! two `ModelUnit` plants, exchanged in the master's Jacobi order (read all outputs at t_k, set all
 //! inputs, record, step engine then plants). Expected: equal bit for bit (tolerance 0). Also
@@ -11,11 +11,11 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use ipm::cosim::{run_system, SystemSpec};
 use ipm::engine::{Command, EngineConfig, PlantKind, PlantState, Step, WalkingEngine};
 use ipm::models::ModelKind;
 use ipm::params::Params;
 use ipm::unit::ModelUnit;
+use ipm_fmu::cosim::{run_system, SystemSpec};
 
 fn fmu_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
@@ -24,13 +24,13 @@ fn fmu_dir() -> &'static Path {
             return PathBuf::from(dir);
         }
         let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cosim_walking_fmus");
-        ipm::fmu_package::build_and_package(&dir).expect("build and package the FMUs");
+        ipm_fmu::package::build_and_package(&dir).expect("build and package the FMUs");
         dir
     })
 }
 
 fn example() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/cosim/walking_lippfm.txt")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/cosim/walking_lippfm.txt")
 }
 
 /// The example with its FMU paths pointing at the freshly packaged FMUs.

@@ -5,7 +5,7 @@
 //! run with fmi2Discard. The comparisons are generic over [`ipm::unit::Unit`].
 //!
 //! The FMUs come from `IPM_FMU_DIR` when set, else they are built and packaged once per run
-//! (`ipm::fmu_package::build_and_package`, which runs `cargo build --release -p ipm-fmu`).
+//! (`ipm_fmu::package::build_and_package`: the FMU library cargo built for this test, beside it).
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -28,13 +28,13 @@ fn fmu_dir() -> &'static Path {
             return PathBuf::from(dir);
         }
         let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fmu_import");
-        ipm::fmu_package::build_and_package(&dir).expect("build and package the FMUs");
+        ipm_fmu::package::build_and_package(&dir).expect("build and package the FMUs");
         dir
     })
 }
 
 fn import(kind: impl Into<UnitKind>) -> Fmi2Import {
-    let path = fmu_dir().join(ipm::fmu_package::fmu_file_name(kind));
+    let path = fmu_dir().join(ipm_fmu::package::fmu_file_name(kind));
     fmi::import::from_path(&path).unwrap_or_else(|e| panic!("import {}: {e}", path.display()))
 }
 

@@ -3,8 +3,8 @@
 
 use std::io::Read;
 
-use ipm::fmu_package::{fmu_file_name, guid, model_description, package_all};
 use ipm::unit::UnitKind;
+use ipm_fmu::package::{fmu_file_name, guid, model_description, package_all};
 
 fn entries(path: &std::path::Path) -> Vec<(String, Vec<u8>)> {
     let file = std::fs::File::open(path).expect("open fmu");
@@ -67,12 +67,12 @@ fn a_missing_library_is_an_error_naming_it() {
 
 #[test]
 fn the_root_model_description_is_the_generated_walking_engine_description() {
-    let path = ipm::fmu_package::root_description_path();
+    let path = ipm_fmu::package::root_description_path();
     let checked_in = std::fs::read_to_string(&path).unwrap_or_default();
     assert!(
-        checked_in == ipm::fmu_package::root_description(),
+        checked_in == ipm_fmu::package::root_description(),
         "{} is not what the code generates; regenerate it with \
-         `cargo run -p ipm-fmu --bin ipm-fmu-package -- --write-root-description` and commit it",
+         `cargo run -- fmu --write-root-description` and commit it",
         path.display()
     );
     assert!(checked_in.contains(r#"modelIdentifier="WalkingEngine""#));

@@ -5,7 +5,7 @@
 //! signals of the variable table. The FMU export is checked the same way by `tests/fmu_import.rs`
 //! (every output of each packaged FMU equals the library's bit for bit).
 //!
-//! `cargo test --release -p ipm --features test-model --test registry --test fmu_import` adds the
+//! `cargo test --release --workspace --features ipm/test-model --test registry --test fmu_import` adds the
 //! test-only model (`src/models/dcm.rs`): the proof that registering a model is all a new model
 //! needs. `tests/run.sh` runs both ways.
 

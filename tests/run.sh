@@ -54,9 +54,10 @@ if [ $rc -eq 5 ]; then
   exit 1
 fi
 
-# After the Python benches: this rebuilds the ipm binary and the FMU library with the test-only
-# model (docs/adding-a-model.md), which the benches must not load.
+# After the Python benches: this rebuilds the workspace crates (not their dependencies: the same
+# feature set otherwise) and the FMU library with the test-only model (docs/adding-a-model.md),
+# which the benches must not load.
 step "cargo test with the test-only model in the registry"
-cargo test --release -p ipm --features test-model --test registry --test fmu_import
+cargo test --release --workspace --features ipm/test-model --test registry --test fmu_import
 step "done"
 exit $rc

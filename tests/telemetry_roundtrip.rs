@@ -16,12 +16,12 @@ use ipm::telemetry::mcap_sink::McapSink;
 use ipm::telemetry::protobuf::decode_flat;
 use ipm::telemetry::recorder::{Ingest, RecorderConfig};
 use ipm::telemetry::recover::recover_mcap;
-use ipm::telemetry::rrd_sink::RrdSink;
 use ipm::telemetry::sink::{Sink, Sinks};
 use ipm::telemetry::{
     format, model_signals, Publisher, PublisherConfig, Recorder, Role, StateBatch,
     TelemetrySession, ZenohOptions,
 };
+use ipm_viewer::RrdSink;
 use zenoh::Wait;
 
 struct Collect(Vec<Sample>);

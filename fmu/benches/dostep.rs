@@ -32,7 +32,7 @@ fn fmu_dir() -> PathBuf {
         return PathBuf::from(dir);
     }
     let dir = std::env::temp_dir().join(format!("ipm-fmu-bench-{}", std::process::id()));
-    if let Err(e) = ipm::fmu_package::build_and_package(&dir) {
+    if let Err(e) = ipm_fmu::package::build_and_package(&dir) {
         panic!("building the FMUs for the bench: {e}");
     }
     dir
@@ -61,7 +61,7 @@ fn bench(c: &mut Criterion) {
             })
         });
 
-        let guid = CString::new(ipm::fmu_package::guid(kind)).unwrap_or_default();
+        let guid = CString::new(ipm_fmu::package::guid(kind)).unwrap_or_default();
         let callbacks = Fmi2CallbackFunctions {
             logger: None,
             allocate_memory: None,

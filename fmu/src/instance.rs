@@ -147,7 +147,7 @@ impl Instance {
                 args.fmu_type
             ));
         }
-        let Some(kind) = ipm::fmu_package::unit_for_guid(args.guid) else {
+        let Some(kind) = crate::package::unit_for_guid(args.guid) else {
             return Err(format!(
                 "fmi2Instantiate: GUID \"{}\" matches none of the units of this binary ({}): the modelDescription.xml and the binary come from different builds",
                 args.guid,
@@ -233,7 +233,7 @@ impl Instance {
                 fail!(
                     "unknown log category \"{}\"; declared: {}",
                     String::from_utf8_lossy(name),
-                    ipm::fmu_package::LOG_CATEGORIES
+                    crate::package::LOG_CATEGORIES
                         .iter()
                         .map(|(n, _)| *n)
                         .collect::<Vec<_>>()
@@ -816,7 +816,7 @@ pub(crate) mod tests {
 
     /// A co-simulation instance of `kind` named `name`, without logger (tests only).
     pub(crate) fn instance(kind: UnitKind, name: &str) -> Box<Instance> {
-        let guid = ipm::fmu_package::guid(kind);
+        let guid = crate::package::guid(kind);
         let args = InstantiateArgs {
             name,
             fmu_type: FMI2_CO_SIMULATION,
@@ -843,7 +843,7 @@ pub(crate) mod tests {
 
     #[test]
     fn wrong_guid_or_type_is_refused_with_a_reason() {
-        let guid = ipm::fmu_package::guid(ModelKind::Lipm);
+        let guid = crate::package::guid(ModelKind::Lipm);
         let mut args = InstantiateArgs {
             name: "t",
             fmu_type: FMI2_MODEL_EXCHANGE,

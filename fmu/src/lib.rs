@@ -1,11 +1,15 @@
-//! # ipm-fmu: FMI 2.0 Co-Simulation FMUs of the six balance models and the walking engine
+//! # ipm-fmu: the FMI side of ipm
+//!
+//! Everything that crosses the FMI boundary lives in this crate: the export (the FMU binary, a
+//! cdylib), the co-simulation master with its importer ([`cosim`]), and the packaging of one
+//! `.fmu` per unit ([`package`]). The core library `ipm` has no FFI.
 //!
 //! One shared library serves all seven units: each `.fmu` carries a copy of it named after its
 //! model identifier, and `fmi2Instantiate` picks the unit by the GUID the importer passes (the
-//! GUIDs are hashes of the generated model descriptions, see [`ipm::fmu_package`]). Every unit
+//! GUIDs are hashes of the generated model descriptions, see [`crate::package`]). Every unit
 //! implements [`ipm::unit::Unit`]; the FMI code here is written once for all of them.
 //!
-//! Layers, outermost first:
+//! Layers of the export, outermost first:
 //! - [`exports`]: the 34 C functions; argument conversion only, every `unsafe` with its reason;
 //! - `boundary`: panic guard, state-machine check, failure logging, defensive array reads;
 //! - `instance`: one FMU instance in safe Rust (time, stepping, values, FMU states);
@@ -22,12 +26,14 @@
 
 mod any_unit;
 mod boundary;
+pub mod cosim;
 pub mod exports;
 mod failure;
 mod instance;
 mod json;
 mod logger;
 mod machine;
+pub mod package;
 mod resource;
 mod snapshot;
 mod telemetry;

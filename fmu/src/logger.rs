@@ -9,7 +9,7 @@ use crate::types::{
     FMI2_OK, FMI2_WARNING,
 };
 
-/// The declared log categories, in the order of `ipm::fmu_package::LOG_CATEGORIES`.
+/// The declared log categories, in the order of `crate::package::LOG_CATEGORIES`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Category {
     /// `logEvents`: falls, recoveries, termination requests.
@@ -186,7 +186,7 @@ pub fn send(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ipm::fmu_package::LOG_CATEGORIES;
+    use crate::package::LOG_CATEGORIES;
 
     #[test]
     fn category_names_are_the_declared_ones() {

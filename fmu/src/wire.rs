@@ -174,7 +174,7 @@ mod tests {
     #[test]
     fn round_trip_is_bit_exact_for_every_unit() {
         for kind in UnitKind::ALL {
-            let g = guid_hash(&ipm::fmu_package::guid(kind));
+            let g = guid_hash(&crate::package::guid(kind));
             let run = stepped(kind);
             let bytes = encode(&run, &g);
             let back =
@@ -187,7 +187,7 @@ mod tests {
     #[test]
     fn every_corruption_is_rejected_with_a_reason() {
         for kind in [UnitKind::Model(ModelKind::Lipm), UnitKind::WalkingEngine] {
-            let g = guid_hash(&ipm::fmu_package::guid(kind));
+            let g = guid_hash(&crate::package::guid(kind));
             let template = AnyUnit::new(kind);
             let bytes = encode(&stepped(kind), &g);
             for i in [
@@ -208,7 +208,7 @@ mod tests {
             }
             assert!(decode(&bytes[..bytes.len() - 1], &g, &template).is_err());
             assert!(decode(&[], &g, &template).is_err());
-            let other = guid_hash(&ipm::fmu_package::guid(ModelKind::Ip));
+            let other = guid_hash(&crate::package::guid(ModelKind::Ip));
             assert!(decode(&bytes, &other, &template)
                 .unwrap_err()
                 .contains("GUID"));
@@ -223,7 +223,7 @@ mod tests {
     #[test]
     fn an_older_format_version_is_refused_with_a_clear_message() {
         let kind = UnitKind::Model(ModelKind::Lippfm);
-        let g = guid_hash(&ipm::fmu_package::guid(kind));
+        let g = guid_hash(&crate::package::guid(kind));
         let mut bytes = encode(&stepped(kind), &g);
         assert_eq!(bytes[8..12], FORMAT_VERSION.to_le_bytes());
         bytes[8..12].copy_from_slice(&2u32.to_le_bytes());

@@ -106,7 +106,7 @@ struct Host {
 
 impl Host {
     fn new(kind: UnitKind) -> Host {
-        let guid = CString::new(ipm::fmu_package::guid(kind)).expect("guid");
+        let guid = CString::new(ipm_fmu::package::guid(kind)).expect("guid");
         let callbacks = Fmi2CallbackFunctions {
             logger: None,
             allocate_memory: None,

@@ -56,7 +56,7 @@ fn stepping_reading_and_state_overwrite_do_not_allocate() {
     // The probe itself sees allocations.
     assert!(allocations_in(|| drop(std::hint::black_box(vec![1u8; 8]))) >= 1);
     for kind in UnitKind::ALL {
-        let guid = CString::new(ipm::fmu_package::guid(kind)).expect("guid");
+        let guid = CString::new(ipm_fmu::package::guid(kind)).expect("guid");
         let callbacks = Fmi2CallbackFunctions {
             logger: None,
             allocate_memory: None,

@@ -104,6 +104,19 @@ impl Figure for MapFigure<'_> {
     }
 }
 
+/// A tick label for people: as many decimals as the axis' tick spacing needs (about ten ticks
+/// over `span`), so float noise such as `0.15000000000000002` never shows, and no `-0`.
+fn tick_label(value: f64, span: f64) -> String {
+    let step = (span.abs() / 10.0).max(f64::MIN_POSITIVE);
+    // One decimal per decade below 1 of the step; a step of 0.05 needs two.
+    let decimals = (-step.log10()).ceil().clamp(0.0, 6.0) as usize;
+    let text = format!("{value:.decimals$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => text,
+    }
+}
+
 fn draw_map<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &MapFigure) -> DrawResult
 where
     DB::ErrorType: 'static,
@@ -122,6 +135,8 @@ where
         .disable_mesh()
         .x_desc("x0 (m)")
         .y_desc("xdot0 (m/s)")
+        .x_label_formatter(&|x| tick_label(*x, frame.x.1 - frame.x.0))
+        .y_label_formatter(&|v| tick_label(*v, frame.v.1 - frame.v.0))
         .draw()?;
     let (hx, hv) = (0.5 * frame.dx, 0.5 * frame.dv);
     chart.draw_series(
@@ -357,7 +372,7 @@ where
                 }
             })
             .y_desc(*ylabel)
-            .y_label_formatter(&|y| format!("{y}"))
+            .y_label_formatter(&|y| tick_label(*y, *ymax))
             .draw()?;
         for (i, &m) in models.iter().enumerate() {
             let x = i as f64;
@@ -427,4 +442,19 @@ pub fn write_all(dir: &Path, res: &StudyResults) -> Result<Vec<String>, FigureEr
     both(dir, "summary", (1100, 460), &BarsFigure(res))?;
     stems.push("summary".into());
     Ok(stems)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick_label;
+
+    #[test]
+    fn tick_labels_read_as_people_write_them() {
+        // The summary chart's axis once printed `0.15000000000000002`, the maps `-0.0`.
+        assert_eq!(tick_label(0.15000000000000002, 0.6), "0.15");
+        assert_eq!(tick_label(-0.0, 0.44), "0.00");
+        assert_eq!(tick_label(-1e-17, 1.1), "0.0");
+        assert_eq!(tick_label(-0.2, 0.44), "-0.20");
+        assert_eq!(tick_label(150.0, 265.65), "150");
+    }
 }

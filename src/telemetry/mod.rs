@@ -7,19 +7,16 @@
 //! - [`session`]: Zenoh sessions with loopback-only, scouting-off defaults.
 //! - [`publisher`]: [`Publisher`], an [`crate::run::Observer`] that never blocks or fails the
 //!   simulation.
-//! - [`recorder`]: subscribes and writes [`sink::Sink`]s until stopped; [`mcap_sink`] and
-//!   [`rrd_sink`] are the files ([`blueprint`]: the Rerun viewer's layout of them;
-//!   [`foxglove_msgs`]: Foxglove's scene and log messages; [`pendulum`]: what both draw in 3D);
-//!   [`recover`] salvages an MCAP cut short by a crash.
+//! - [`recorder`]: subscribes and writes [`sink::Sink`]s until stopped; [`mcap_sink`] is the
+//!   MCAP file ([`foxglove_msgs`]: Foxglove's scene and log messages; [`pendulum`]: what it and
+//!   the Rerun recording of the `ipm-viewer` crate draw in 3D); [`recover`] salvages an MCAP
+//!   cut short by a crash.
 //! - [`direct`]: recording without Zenoh (the study's chosen runs, a co-simulation's results).
 //!
-//! This module owns everything that knows Zenoh, MCAP or Rerun; the run loop stays unaware.
+//! This module owns everything that knows Zenoh or MCAP (Rerun: `ipm-viewer`); the run loop
+//! stays unaware.
 //! The format and the set-up are described for users in `docs/telemetry.md`.
 
-#[cfg(feature = "telemetry")]
-pub mod blueprint;
-#[cfg(feature = "telemetry")]
-pub mod cli;
 #[cfg(feature = "telemetry")]
 pub mod direct;
 pub mod format;
@@ -40,8 +37,6 @@ pub mod recorder;
 #[cfg(feature = "telemetry")]
 pub mod recover;
 pub mod rows;
-#[cfg(feature = "telemetry")]
-pub mod rrd_sink;
 pub mod session;
 pub mod signals;
 #[cfg(feature = "telemetry")]

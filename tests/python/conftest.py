@@ -1,7 +1,10 @@
 """Finds or builds the FMUs once per test session and extracts each once.
 
 IPM_FMU_DIR names a folder that already holds IP.fmu ... ELIPPFM.fmu and WalkingEngine.fmu; otherwise the FMUs are
-built and packaged with ``cargo run --release -p ipm-fmu --bin ipm-fmu-package -- <tmp>``.
+packaged with ``ipm fmu --out <tmp>`` by the ipm binary of this build (``IPM_BIN``, else
+``target/release/ipm``, which ``cargo test --workspace --release`` builds together with the FMU
+library; built with ``cargo build --release`` when missing). A cargo command for the FMU package
+alone would build the library a second time with another feature set.
 """
 
 import os
@@ -11,6 +14,7 @@ import subprocess
 import pytest
 
 from fmu_support import REPO, UNITS
+from telemetry_helpers import ipm_binary
 
 
 def pytest_addoption(parser):
@@ -31,12 +35,10 @@ def fmu_dir(tmp_path_factory):
         assert not missing, f"IPM_FMU_DIR={given} lacks {missing}"
         return path
     out = tmp_path_factory.mktemp("fmus")
-    cargo = os.environ.get("CARGO", "cargo")
-    subprocess.run(
-        [cargo, "run", "--release", "-p", "ipm-fmu", "--bin", "ipm-fmu-package", "--", str(out)],
-        cwd=REPO,
-        check=True,
-    )
+    exe = ipm_binary()
+    if not exe.exists():
+        subprocess.run([os.environ.get("CARGO", "cargo"), "build", "--release"], cwd=REPO, check=True)
+    subprocess.run([str(exe), "fmu", "--out", str(out)], cwd=REPO, check=True)
     return out
 
 

@@ -34,7 +34,7 @@ def telemetry_skip_reason():
     """None if the ipm binary has `ipm record`, else why the telemetry tests are skipped."""
     exe = ipm_binary()
     if not exe.exists():
-        return f"{exe} does not exist (build it: cargo build --release --features telemetry)"
+        return f"{exe} does not exist (build it: cargo build --release)"
     r = subprocess.run([str(exe), "record", "--help"], capture_output=True, timeout=30)
     if r.returncode != 0:
         return f"{exe} was built without the `telemetry` feature (cargo build --release --features telemetry)"

@@ -53,13 +53,12 @@ def system_file(fmu_dir, tmp_path):
 
 
 def run_ipm_cosim(system, out):
-    # The binary `cargo test --workspace --release` built; `cargo run --bin ipm` would rebuild
-    # the dependencies with another feature set (minutes on a fresh clone).
+    # The binary `cargo test --workspace --release` built (`cargo run` builds it when missing).
     exe = ipm_binary()
     if exe.exists():
         cmd = [str(exe)]
     else:
-        cmd = [os.environ.get("CARGO", "cargo"), "run", "--release", "-q", "--bin", "ipm", "--"]
+        cmd = [os.environ.get("CARGO", "cargo"), "run", "--release", "-q", "--"]
     subprocess.run([*cmd, "cosim", str(system), "--out", str(out)], cwd=REPO, check=True)
     with open(out) as f:
         rows = list(csv.reader(f))

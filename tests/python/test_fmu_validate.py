@@ -105,4 +105,4 @@ def test_walking_engine_declares_its_interface(descriptions):
 def test_root_model_description_is_the_packaged_walking_engine_description(fmu_dir):
     root = (pathlib.Path(__file__).resolve().parents[2] / "modelDescription.xml").read_bytes()
     with zipfile.ZipFile(fmu_dir / f"{ENGINE}.fmu") as z:
-        assert z.read("modelDescription.xml") == root, "regenerate: cargo run -p ipm-fmu --bin ipm-fmu-package -- --write-root-description"
+        assert z.read("modelDescription.xml") == root, "regenerate: cargo run -- fmu --write-root-description"

@@ -3,28 +3,28 @@
 //! Pure Rust and no FFI: [`model_description`] renders the XML of a unit (one of the six models,
 //! or the walking engine) from its variable table, [`guid`] hashes it, and [`package_all`] zips
 //! the XML with one shared library (the `ipm-fmu` cdylib, which serves all seven units and
-//! dispatches on the GUID) renamed to each model identifier. [`build_and_package`] first builds
-//! that library with cargo. [`root_description`] is the walking engine's description as checked
+//! dispatches on the GUID) renamed to each model identifier. [`build_and_package`] first finds
+//! that library ([`find_library`]). [`root_description`] is the walking engine's description as checked
 //! in at the repository root. Files are written atomically; nothing here loads the library.
 
 mod archive;
-mod cargo_build;
 mod description;
 mod guid;
+mod library;
 pub mod units;
 
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use crate::unit::UnitKind;
+use ipm::unit::UnitKind;
 
 pub use archive::platform;
-pub use cargo_build::build_library;
 pub use description::{
     DEFAULT_START_TIME, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, ENGINE_STOP_TIME,
     GENERATION_DATE_AND_TIME, LOG_CATEGORIES,
 };
 pub use guid::{guid, model_for_guid, unit_for_guid, GUID_PLACEHOLDER};
+pub use library::{build_library, find_library, library_beside, library_file_name};
 
 /// Why packaging failed; each variant names the file or the step at fault.
 #[derive(Debug, thiserror::Error)]
@@ -66,7 +66,8 @@ pub fn root_description() -> String {
 
 /// Path of the checked-in root description in this source tree.
 pub fn root_description_path() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("modelDescription.xml")
+    // This crate is `fmu/` in the workspace; the file is at the workspace root.
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../modelDescription.xml")
 }
 
 /// Writes [`root_description`] to [`root_description_path`] (atomically).
@@ -138,10 +139,10 @@ pub fn package_all(library: &Path, out_dir: &Path) -> Result<Vec<PathBuf>, Packa
         .collect()
 }
 
-/// Builds the FMU binary (`cargo build --release -p ipm-fmu`) and writes `out_dir/<Model>.fmu`
+/// Finds the FMU binary of this build ([`find_library`]) and writes `out_dir/<Model>.fmu`
 /// for all seven units, in [`UnitKind::ALL`] order (`WalkingEngine.fmu` last). Returns the
 /// paths written.
 pub fn build_and_package(out_dir: &Path) -> Result<Vec<PathBuf>, PackageError> {
-    let library = build_library()?;
+    let library = find_library()?;
     package_all(&library, out_dir)
 }

@@ -5,8 +5,8 @@
 use sha2::{Digest, Sha256};
 
 use super::description;
-use crate::models::ModelKind;
-use crate::unit::UnitKind;
+use ipm::models::ModelKind;
+use ipm::unit::UnitKind;
 
 /// What stands in the `guid` attribute while the description is hashed.
 pub const GUID_PLACEHOLDER: &str = "{00000000-0000-0000-0000-000000000000}";

@@ -9,10 +9,10 @@
 //! static TextDocument with the parameters as JSON; and, where the unit has `com.x` and
 //! `com.z`, `/world/<run>/<unit>/leg` (line strip ankle -> COM), `/world/<run>/<unit>/com`
 //! (point) and `/world/<run>/<unit>/ground` (CoP and capture point on the ground, z = 0),
-//! thinned to one pose per 10 ms of simulation time ([`super::pendulum`]). Frame: x forward,
+//! thinned to one pose per 10 ms of simulation time ([`ipm::telemetry::pendulum`]). Frame: x forward,
 //! z up, y = 0 (sagittal).
 //!
-//! The file (or viewer) also gets the layout of [`super::blueprint`], a tab per unit, sent
+//! The file (or viewer) also gets the layout of [`crate::blueprint`], a tab per unit, sent
 //! again at a checkpoint or at the end whenever units were added since.
 
 use std::collections::{HashMap, HashSet};
@@ -27,11 +27,11 @@ use re_sdk_types::archetypes::{
 };
 use re_sdk_types::components::{Color, LineStrip3D, TextLogLevel};
 
-use super::blueprint::{recording_layout, UnitView, MAX_UNIT_TABS};
-use super::format::{signal_groups, Event, EventKind, RunParams, StateBatch};
-use super::pendulum::{pose_rows, PendulumColumns, COP_RGB, CP_RGB};
-use super::sink::{create_new_file, Sink};
-use super::TelemetryError;
+use crate::blueprint::{recording_layout, UnitView, MAX_UNIT_TABS};
+use ipm::telemetry::format::{signal_groups, Event, EventKind, RunParams, StateBatch};
+use ipm::telemetry::pendulum::{pose_rows, PendulumColumns, COP_RGB, CP_RGB};
+use ipm::telemetry::sink::{create_new_file, Sink};
+use ipm::telemetry::TelemetryError;
 
 /// Timeline of every temporal row.
 pub const TIMELINE: &str = "sim_time";

@@ -1,7 +1,7 @@
 //! Co-simulation master: loads FMI 2.0 Co-Simulation .fmu files, connects outputs to inputs by
 //! name from a connection file, and steps them with a fixed communication step.
 //!
-//! [`importer`] is the only place in `src/` with `unsafe`: it loads an FMU's shared library and
+//! [`importer`] is the only place here with `unsafe`: it loads an FMU's shared library and
 //! calls its C functions. [`description`] reads modelDescription.xml, [`connections`] parses the
 //! connection file, [`master`] runs the system and streams the CSV.
 

@@ -5,7 +5,7 @@
 //! A tab holds, left, the 3D pendulum (`/world/<run>/<unit>`), the events
 //! (`/events/<run>/<unit>`) and the parameters (`/params/<run>/<unit>`); right, one time series
 //! view per signal group (`/plots/<run>/<unit>/<group>`), the groups in stream order. The
-//! entity paths are those [`super::rrd_sink`] writes.
+//! entity paths are those [`crate::rrd`] writes.
 
 use re_sdk::blueprint::{
     Blueprint, ContainerLike, Horizontal, Spatial3DView, Tabs, TextDocumentView, TextLogView,

@@ -147,8 +147,8 @@ pub fn lookup(symbol: &str) -> Option<(BaseUnit, &'static [DisplayUnit])> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::models::ModelKind;
-    use crate::unit::model_variables;
+    use ipm::models::ModelKind;
+    use ipm::unit::model_variables;
 
     #[test]
     fn every_table_unit_has_si_exponents() {
@@ -162,7 +162,7 @@ mod tests {
                 );
             }
         }
-        for v in crate::engine::unit::engine_variables() {
+        for v in ipm::engine::unit::engine_variables() {
             assert!(
                 v.unit.is_empty() || lookup(v.unit).is_some(),
                 "engine: {} has unit {}",

@@ -9,8 +9,8 @@
 use std::fmt::Write as _;
 
 use super::units;
-use crate::engine::unit::engine_variables;
-use crate::unit::{model_variables, Causality, Initial, Start, UnitKind, Variability, Variable};
+use ipm::engine::unit::engine_variables;
+use ipm::unit::{model_variables, Causality, Initial, Start, UnitKind, Variability, Variable};
 
 /// The fixed `generationDateAndTime` (no wall-clock time, so the XML and its GUID are
 /// reproducible).
@@ -310,7 +310,7 @@ fn write_structure<B>(x: &mut String, vars: &[Variable<B>]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::models::ModelKind;
+    use ipm::models::ModelKind;
 
     fn attr<'a>(xml: &'a str, element_start: &str, name: &str) -> Option<&'a str> {
         let at = xml.find(element_start)?;

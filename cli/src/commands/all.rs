@@ -1,0 +1,66 @@
+//! `ipm all`, the main job: every FMU, the study with its edge runs recorded, and the walking
+//! co-simulation example, each stage one library call.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use ipm_fmu::cosim::SystemSpec;
+
+use super::cosim::{after_cosim, CosimTelemetryArgs};
+use super::study::{after_study, run_study, StudyArgs, StudyTelemetryArgs};
+use crate::outputs::OutputArgs;
+use crate::CliResult;
+
+/// The shipped walking co-simulation: WalkingEngine.fmu on two LIPPFM.fmu plants.
+const WALKING_SYSTEM: &str = include_str!("../../../examples/cosim/walking_lippfm.txt");
+
+/// `ipm all` arguments.
+#[derive(Args)]
+pub struct AllArgs {
+    /// Output folder.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    #[command(flatten)]
+    study: StudyArgs,
+}
+
+/// Runs the main job into `OUT/{fmu,study,cosim}`.
+pub fn run(args: &AllArgs) -> CliResult {
+    // The study's arguments are checked before anything is written.
+    args.study.config()?;
+    let out = &args.out;
+    super::fmu::package_into(&out.join("fmu"))?;
+    let res = run_study(&out.join("study"), &args.study)?;
+    let edges = StudyTelemetryArgs {
+        out: OutputArgs::fresh_files(&out.join("study"), "edges")?,
+        run: Some("study".into()),
+        ..Default::default()
+    };
+    after_study(&edges, &res)?;
+    run_walking_example(out)
+}
+
+/// The walking example on the FMUs just packaged into OUT/fmu, results into OUT/cosim.
+fn run_walking_example(out: &Path) -> CliResult {
+    let dir = out.join("cosim");
+    let mut spec = SystemSpec::parse(WALKING_SYSTEM, &dir, "examples/cosim/walking_lippfm.txt")?;
+    for (_, path) in &mut spec.fmus {
+        if let Some(name) = path.file_name() {
+            *path = out.join("fmu").join(name);
+        }
+    }
+    let csv = dir.join("walking_lippfm.csv");
+    let res = ipm_fmu::cosim::run_system(&spec, &csv, &std::env::temp_dir())?;
+    println!(
+        "cosim: {} steps of the walking example in {}",
+        res.steps,
+        res.csv.display()
+    );
+    let recordings = CosimTelemetryArgs {
+        out: OutputArgs::fresh_files(&dir, "walking_lippfm")?,
+        run: Some("walking".into()),
+        ..Default::default()
+    };
+    after_cosim(&recordings, &csv)
+}

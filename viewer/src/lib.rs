@@ -1,0 +1,14 @@
+//! # ipm-viewer: what a person sees of an ipm run
+//!
+//! The core library (`ipm::telemetry`) owns the stream and the MCAP files; this crate decides
+//! what the Rerun viewer shows:
+//! - [`rrd`]: [`RrdSink`], the Rerun recording (.rrd file or a running viewer) of the recorder's
+//!   batches and events, with the 3D scene of every unit;
+//! - [`blueprint`]: the viewer's layout of that recording, a tab per unit;
+//! - [`view`]: `ipm view`, which opens a recording (or a live stream) in the Rerun viewer.
+
+pub mod blueprint;
+pub mod rrd;
+pub mod view;
+
+pub use rrd::{RrdSink, DEFAULT_VIEWER_URL};

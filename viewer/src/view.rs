@@ -1,0 +1,349 @@
+//! `ipm view`: finds the Rerun viewer (the `rerun` executable of the `rerun-sdk` Python package,
+//! at the version of our Rerun crates) and starts it on a recording or as a live target.
+//!
+//! Rerun's own servers bind every interface unless told otherwise; every command built here
+//! passes `--bind` (loopback by default) so nothing listens beyond this machine by accident.
+
+use std::ffi::OsString;
+use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, SocketAddr, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// The viewer version our recordings are written for: that of the `re_sdk` crate we link.
+pub const VIEWER_VERSION: &str = "0.36.3";
+
+/// The environment variable that names the viewer executable, overriding the search on `PATH`.
+pub const VIEWER_ENV: &str = "IPM_RERUN";
+
+/// Why the viewer could not be found or started.
+#[derive(Debug, thiserror::Error)]
+pub enum ViewError {
+    /// No `rerun` executable, or one at another version.
+    #[error(
+        "{found}; install the viewer with `pip install rerun-sdk=={VIEWER_VERSION}` (the version \
+         of ipm's Rerun crates), or set {VIEWER_ENV} to its `rerun` executable"
+    )]
+    Missing {
+        /// What was found instead.
+        found: String,
+    },
+    /// The recording to open is not there.
+    #[error("{}: {reason}", path.display())]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A `--bind` address that is not an IP address.
+    #[error("--bind `{0}` is not an IP address (e.g. 127.0.0.1)")]
+    Bind(String),
+    /// Starting or waiting for the viewer failed.
+    #[error("the Rerun viewer ({program}): {reason}")]
+    Run {
+        /// The executable.
+        program: PathBuf,
+        /// What failed.
+        reason: String,
+    },
+}
+
+/// What the viewer shows.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Source {
+    /// A recording: one of our `.rrd` files (layout included), or an `.mcap` file, which Rerun
+    /// opens with its own MCAP loader.
+    File(PathBuf),
+    /// Nothing yet: the viewer's gRPC server waits for a stream (`--rerun-connect`).
+    Live,
+}
+
+/// How the viewer runs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ViewOptions {
+    /// Rerun's web viewer served over HTTP instead of a native window.
+    pub web: bool,
+    /// The address the viewer's servers bind.
+    pub bind: String,
+    /// The gRPC server's port (what SDKs stream to).
+    pub port: u16,
+    /// The web viewer's HTTP port (with `web`).
+    pub web_port: u16,
+}
+
+impl ViewOptions {
+    fn bind_ip(&self) -> Result<IpAddr, ViewError> {
+        self.bind
+            .parse()
+            .map_err(|_| ViewError::Bind(self.bind.clone()))
+    }
+
+    /// The address to reach the servers at: the bound one, or loopback when every interface is.
+    fn reach(&self) -> IpAddr {
+        match self.bind_ip() {
+            Ok(IpAddr::V4(v4)) if v4.is_unspecified() => IpAddr::V4(Ipv4Addr::LOCALHOST),
+            Ok(IpAddr::V6(v6)) if v6.is_unspecified() => IpAddr::V6(Ipv6Addr::LOCALHOST),
+            Ok(ip) => ip,
+            Err(_) => IpAddr::V4(Ipv4Addr::LOCALHOST),
+        }
+    }
+
+    fn host(&self) -> String {
+        match self.reach() {
+            IpAddr::V6(v6) => format!("[{v6}]"),
+            ip => ip.to_string(),
+        }
+    }
+
+    /// The gRPC URL a recording stream connects to.
+    pub fn grpc_url(&self) -> String {
+        format!("rerun+http://{}:{}/proxy", self.host(), self.port)
+    }
+
+    /// The web viewer's URL, connected to the gRPC server.
+    pub fn web_url(&self) -> String {
+        format!(
+            "http://{}:{}/?url={}",
+            self.host(),
+            self.web_port,
+            self.grpc_url().replace('+', "%2B")
+        )
+    }
+
+    /// The viewer's arguments for `source`.
+    pub fn viewer_args(&self, source: &Source) -> Result<Vec<OsString>, ViewError> {
+        self.bind_ip()?;
+        let mut args: Vec<OsString> = vec![
+            "--bind".into(),
+            self.bind.clone().into(),
+            "--port".into(),
+            self.port.to_string().into(),
+        ];
+        if self.web {
+            args.extend([
+                "--web-viewer".into(),
+                "--web-viewer-port".into(),
+                self.web_port.to_string().into(),
+            ]);
+        }
+        if let Source::File(path) = source {
+            check_recording(path)?;
+            args.push(path.clone().into_os_string());
+        }
+        Ok(args)
+    }
+}
+
+fn check_recording(path: &Path) -> Result<(), ViewError> {
+    let err = |reason: &str| ViewError::File {
+        path: path.to_path_buf(),
+        reason: reason.into(),
+    };
+    let meta = std::fs::metadata(path).map_err(|e| err(&e.to_string()))?;
+    if !meta.is_file() {
+        return Err(err("not a regular file"));
+    }
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("rrd" | "mcap") => Ok(()),
+        _ => Err(err("not a recording: give an .rrd or .mcap file")),
+    }
+}
+
+/// The Rerun viewer executable, at [`VIEWER_VERSION`].
+#[derive(Debug, Clone)]
+pub struct Viewer {
+    program: PathBuf,
+}
+
+impl Viewer {
+    /// `$IPM_RERUN`, else `rerun` on `PATH`; refused unless `--version` says [`VIEWER_VERSION`].
+    pub fn find() -> Result<Self, ViewError> {
+        let program = match std::env::var_os(VIEWER_ENV).filter(|v| !v.is_empty()) {
+            Some(p) => PathBuf::from(p),
+            None => on_path("rerun").ok_or_else(|| ViewError::Missing {
+                found: "no `rerun` executable on PATH".into(),
+            })?,
+        };
+        let out = Command::new(&program)
+            .arg("--version")
+            .stdin(Stdio::null())
+            .output()
+            .map_err(|e| ViewError::Missing {
+                found: format!("cannot run {}: {e}", program.display()),
+            })?;
+        let text = String::from_utf8_lossy(&out.stdout);
+        match version_of(&text) {
+            Some(v) if v == VIEWER_VERSION => Ok(Viewer { program }),
+            Some(v) => Err(ViewError::Missing {
+                found: format!("{} is Rerun {v}", program.display()),
+            }),
+            None => Err(ViewError::Missing {
+                found: format!("{} does not say it is Rerun", program.display()),
+            }),
+        }
+    }
+
+    /// The executable.
+    pub fn program(&self) -> &Path {
+        &self.program
+    }
+
+    /// Starts the viewer on `source`.
+    pub fn spawn(&self, source: &Source, options: &ViewOptions) -> Result<Child, ViewError> {
+        let args = options.viewer_args(source)?;
+        Command::new(&self.program)
+            .args(args)
+            .stdin(Stdio::null())
+            .spawn()
+            .map_err(|e| self.run_error(e.to_string()))
+    }
+
+    fn run_error(&self, reason: String) -> ViewError {
+        ViewError::Run {
+            program: self.program.clone(),
+            reason,
+        }
+    }
+
+    /// Waits until the viewer started by [`Viewer::spawn`] accepts connections on its gRPC port
+    /// (at most `timeout`); an early exit of the viewer is an error.
+    pub fn wait_until_listening(
+        &self,
+        child: &mut Child,
+        options: &ViewOptions,
+        timeout: Duration,
+    ) -> Result<(), ViewError> {
+        let addr = SocketAddr::new(options.reach(), options.port);
+        let start = Instant::now();
+        loop {
+            if let Some(status) = child
+                .try_wait()
+                .map_err(|e| self.run_error(e.to_string()))?
+            {
+                return Err(self.run_error(format!("ended before it listened ({status})")));
+            }
+            if TcpStream::connect_timeout(&addr, Duration::from_millis(200)).is_ok() {
+                return Ok(());
+            }
+            if start.elapsed() > timeout {
+                return Err(self.run_error(format!(
+                    "not listening on {addr} after {} s",
+                    timeout.as_secs()
+                )));
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+}
+
+/// Raises `stop` when the viewer process ends (the window closed), so a live session ends too.
+pub fn stop_when_closed(mut child: Child, stop: Arc<AtomicBool>) -> JoinHandle<()> {
+    std::thread::spawn(move || {
+        let _ = child.wait();
+        stop.store(true, Ordering::SeqCst);
+    })
+}
+
+/// The version in `rerun --version` output (`rerun-cli 0.36.3 (...)`).
+fn version_of(text: &str) -> Option<&str> {
+    let mut words = text.split_whitespace();
+    match words.next()? {
+        "rerun-cli" | "rerun" => words.next(),
+        _ => None,
+    }
+}
+
+fn on_path(name: &str) -> Option<PathBuf> {
+    std::env::split_paths(&std::env::var_os("PATH")?)
+        .map(|dir| dir.join(name))
+        .find(|p| p.is_file())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options(web: bool, bind: &str) -> ViewOptions {
+        ViewOptions {
+            web,
+            bind: bind.into(),
+            port: 9876,
+            web_port: 9090,
+        }
+    }
+
+    #[test]
+    fn every_command_binds_explicitly() {
+        let args = options(true, "127.0.0.1")
+            .viewer_args(&Source::Live)
+            .expect("args");
+        let text: Vec<_> = args
+            .iter()
+            .map(|a| a.to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(
+            text,
+            [
+                "--bind",
+                "127.0.0.1",
+                "--port",
+                "9876",
+                "--web-viewer",
+                "--web-viewer-port",
+                "9090"
+            ]
+        );
+        assert!(matches!(
+            options(false, "localhost").viewer_args(&Source::Live),
+            Err(ViewError::Bind(_))
+        ));
+    }
+
+    #[test]
+    fn urls_reach_loopback_when_every_interface_is_bound() {
+        assert_eq!(
+            options(false, "0.0.0.0").grpc_url(),
+            "rerun+http://127.0.0.1:9876/proxy"
+        );
+        assert_eq!(
+            options(false, "::").grpc_url(),
+            "rerun+http://[::1]:9876/proxy"
+        );
+        assert_eq!(
+            options(true, "127.0.0.1").web_url(),
+            "http://127.0.0.1:9090/?url=rerun%2Bhttp://127.0.0.1:9876/proxy"
+        );
+    }
+
+    #[test]
+    fn reads_the_version_line() {
+        assert_eq!(
+            version_of("rerun-cli 0.36.3 (base lance) [rustc 1.95.0]\nVideo features: av1\n"),
+            Some("0.36.3")
+        );
+        assert_eq!(version_of("something else 1.0"), None);
+        assert_eq!(version_of(""), None);
+    }
+
+    #[test]
+    fn refuses_what_is_not_a_recording() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let txt = dir.path().join("notes.txt");
+        std::fs::write(&txt, "x").expect("write");
+        let live = options(false, "127.0.0.1");
+        for bad in [
+            txt,
+            dir.path().join("missing.rrd"),
+            dir.path().to_path_buf(),
+        ] {
+            assert!(matches!(
+                live.viewer_args(&Source::File(bad)),
+                Err(ViewError::File { .. })
+            ));
+        }
+    }
+}
