@@ -113,6 +113,41 @@ pub struct StateLayout {
     pub height: Option<usize>,
 }
 
+/// A model drawn as it is, in the sagittal plane of its outputs (x forward, z up, the stance
+/// ankle at the origin): where its masses, links and flywheel are in one pose. Recordings draw
+/// it in 3D; nothing here feeds back into the dynamics.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Figure {
+    /// Point masses: what it is, where `(x, z)` in m, and its mass in kg.
+    pub masses: Vec<(&'static str, (f64, f64), f64)>,
+    /// Links as polylines of `(x, z)` points in m: legs and rods, massless ones included.
+    pub links: Vec<Vec<(f64, f64)>>,
+    /// The flywheel (the upper body), if the model has one.
+    pub flywheel: Option<Flywheel>,
+}
+
+/// A flywheel drawn as the rod-like torso its inertia stands for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Flywheel {
+    /// Centre `(x, z)` in m.
+    pub centre: (f64, f64),
+    /// Angle from the vertical in rad, absolute (world frame).
+    pub angle: f64,
+    /// Length in m of a uniform rod of the flywheel's mass and inertia (`sqrt(12 I / m)`).
+    pub length: f64,
+}
+
+impl Flywheel {
+    /// A flywheel of mass `mass` (kg) and inertia `inertia` (kg m^2) about its centre.
+    pub fn new(centre: (f64, f64), angle: f64, mass: f64, inertia: f64) -> Self {
+        Self {
+            centre,
+            angle,
+            length: (12.0 * inertia / mass.max(1e-9)).sqrt(),
+        }
+    }
+}
+
 /// Behaviour shared by every model. Implementors are plain data (parameters only).
 pub trait BalanceModel {
     /// The state variables, in state-vector order.
@@ -133,6 +168,15 @@ pub trait BalanceModel {
     /// widening) sees it; 0 without a flywheel.
     fn hip_inertia(&self) -> f64 {
         0.0
+    }
+    /// The model drawn in the pose its outputs `out` describe. By default the whole mass at the
+    /// COM on a massless leg from the ankle (the LIPM's picture).
+    fn figure(&self, out: &Outputs) -> Figure {
+        Figure {
+            masses: vec![("mass", (out.x, out.z), self.lipm().mass)],
+            links: vec![vec![(0.0, 0.0), (out.x, out.z)]],
+            flywheel: None,
+        }
     }
 }
 

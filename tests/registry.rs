@@ -41,6 +41,49 @@ fn every_model_starts_at_the_requested_whole_body_com_state() {
 }
 
 #[test]
+fn every_model_is_drawn_with_its_whole_mass_centred_on_its_com() {
+    // The figure recordings draw must be the model's own bodies: their masses add up to the
+    // model's and their centre of mass is the COM the outputs give.
+    for kind in ModelKind::ALL {
+        let model = Model::new(kind, &Params::default()).expect("model");
+        for (x0, xd0) in [(0.0, 0.0), (0.03, -0.2), (-0.05, 0.4)] {
+            let o = external(kind, x0, xd0, Input::default()).outputs();
+            let f = model.figure(&o);
+            let total: f64 = f.masses.iter().map(|m| m.2).sum();
+            let mass = model.lipm().mass;
+            assert!(
+                (total - mass).abs() < 1e-9,
+                "{kind}: {total} kg drawn of {mass}"
+            );
+            let centre = |axis: fn(&(f64, f64)) -> f64| {
+                f.masses.iter().map(|m| m.2 * axis(&m.1)).sum::<f64>() / total
+            };
+            let (cx, cz) = (centre(|p| p.0), centre(|p| p.1));
+            assert!(
+                (cx - o.x).abs() < 1e-9,
+                "{kind}: drawn COM x {cx} vs {}",
+                o.x
+            );
+            assert!(
+                (cz - o.z).abs() < 1e-9,
+                "{kind}: drawn COM z {cz} vs {}",
+                o.z
+            );
+            // Every link starts on the ground at the ankle or at another link's end.
+            assert!(
+                f.links.iter().all(|l| l.len() >= 2),
+                "{kind}: degenerate link"
+            );
+            assert_eq!(
+                f.links[0][0],
+                (0.0, 0.0),
+                "{kind}: the stance leg starts at the ankle"
+            );
+        }
+    }
+}
+
+#[test]
 fn every_model_stays_in_upright_equilibrium() {
     for kind in ModelKind::ALL {
         let m = Model::new(kind, &Params::default()).expect("defaults are valid");

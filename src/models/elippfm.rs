@@ -18,8 +18,8 @@
 //! `omega^2 = mu g / gamma`, `CMP = p + tau_w/((m + M) g)`: a LIPPF with its own omega.
 
 use crate::model::{
-    BalanceModel, Capabilities, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel, State,
-    StateLayout, StateVar,
+    BalanceModel, Capabilities, Figure, Flywheel, Input, LipmEquivalent, ModelInfo, Outputs,
+    RegisteredModel, State, StateLayout, StateVar,
 };
 use crate::params::Params;
 
@@ -186,5 +186,25 @@ impl BalanceModel for Elippfm {
     }
     fn hip_inertia(&self) -> f64 {
         1.0 / (1.0 / self.i_w + 1.0 / self.gamma())
+    }
+    fn figure(&self, out: &Outputs) -> Figure {
+        // The leg is the pendulum at the angle the COM gives, in the model's own linearised
+        // kinematics (a point at distance r from the ankle is at (r theta, r), lifted by the
+        // height excursion), so the drawn masses have exactly the COM of the outputs; the upper
+        // body turns with the pendulum plus its relative hip angle.
+        let theta_a = out.x * self.mass() / self.mu();
+        let lift = out.z - self.com_height();
+        let at = |r: f64| (r * theta_a, r + lift);
+        let hip = at(self.big_l);
+        Figure {
+            masses: vec![("leg", at(self.l), self.m), ("upper body", hip, self.big_m)],
+            links: vec![vec![(0.0, 0.0), hip]],
+            flywheel: Some(Flywheel::new(
+                hip,
+                theta_a + out.theta_w,
+                self.big_m,
+                self.i_w,
+            )),
+        }
     }
 }

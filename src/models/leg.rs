@@ -10,7 +10,7 @@
 //! mass; outputs and initial conditions use the whole robot's COM, as for every other model.
 //! Note (paper-notes item 4): the swing-leg term depends on p and x_c, it is not exogenous.
 
-use crate::model::{Input, LipmEquivalent, Outputs, State, StateVar};
+use crate::model::{Figure, Input, LipmEquivalent, Outputs, State, StateVar};
 use crate::params::Params;
 
 /// Planar two-link leg pose: positions relative to the hip, z up.
@@ -49,6 +49,8 @@ pub struct HeldLegPendulum {
     pub zc: f64,
     /// Gravity in m/s^2.
     pub g: f64,
+    /// The held swing-leg pose, relative to the hip (the main mass).
+    pub swing: LegPose,
 }
 
 /// States of the held-leg models: the main mass.
@@ -83,6 +85,7 @@ impl HeldLegPendulum {
             count: 1 + leg.len().min(3),
             zc: p.zc,
             g: p.g,
+            swing: Self::pose(p),
         }
     }
 
@@ -130,6 +133,28 @@ impl HeldLegPendulum {
         s[0] = x0 - self.com_offset();
         s[1] = xd0;
         s
+    }
+
+    /// The figure for whole-robot outputs `out`: the main mass on the stance leg, the swing leg
+    /// (hip, knee, ankle) held under it, and the bodies named by `names` (main mass first) at
+    /// their positions.
+    pub fn figure(&self, out: &Outputs, names: [&'static str; 4]) -> Figure {
+        let xc = out.x - self.com_offset();
+        let hip = (xc, self.zc);
+        let rel = |(dx, dz): (f64, f64)| (xc + dx, self.zc + dz);
+        Figure {
+            masses: self
+                .used()
+                .iter()
+                .zip(names)
+                .map(|(&(m, dx, z), name)| (name, (xc + dx, z), m))
+                .collect(),
+            links: vec![
+                vec![(0.0, 0.0), hip],
+                vec![hip, rel(self.swing.knee), rel(self.swing.ankle)],
+            ],
+            flywheel: None,
+        }
     }
 
     /// Outputs of the whole robot's COM.

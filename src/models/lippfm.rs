@@ -8,8 +8,8 @@
 //! theta measured from the vertical.
 
 use crate::model::{
-    BalanceModel, Capabilities, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel, State,
-    StateLayout, StateVar,
+    BalanceModel, Capabilities, Figure, Flywheel, Input, LipmEquivalent, ModelInfo, Outputs,
+    RegisteredModel, State, StateLayout, StateVar,
 };
 use crate::params::Params;
 
@@ -128,5 +128,19 @@ impl BalanceModel for Lippfm {
     }
     fn hip_inertia(&self) -> f64 {
         self.inertia
+    }
+    fn figure(&self, out: &Outputs) -> Figure {
+        // Pratt's flywheel: the whole mass at the COM on a massless leg, the flywheel turning
+        // there by its absolute angle.
+        Figure {
+            masses: vec![("mass", (out.x, out.z), self.mass)],
+            links: vec![vec![(0.0, 0.0), (out.x, out.z)]],
+            flywheel: Some(Flywheel::new(
+                (out.x, out.z),
+                out.theta_w,
+                self.mass,
+                self.inertia,
+            )),
+        }
     }
 }

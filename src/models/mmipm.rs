@@ -7,8 +7,8 @@
 
 use super::leg::{HeldLegPendulum, STATES};
 use crate::model::{
-    BalanceModel, Capabilities, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel, State,
-    StateVar,
+    BalanceModel, Capabilities, Figure, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel,
+    State, StateVar,
 };
 use crate::params::Params;
 
@@ -65,5 +65,9 @@ impl BalanceModel for Mmipm {
     }
     fn lipm(&self) -> LipmEquivalent {
         self.body.lipm()
+    }
+    fn figure(&self, out: &Outputs) -> Figure {
+        self.body
+            .figure(out, ["main mass", "thigh", "shin", "foot"])
     }
 }

@@ -18,8 +18,8 @@ use std::str::FromStr;
 use serde::Serialize;
 
 use crate::model::{
-    BalanceModel, Capabilities, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel, State,
-    StateLayout, StateVar,
+    BalanceModel, Capabilities, Figure, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel,
+    State, StateLayout, StateVar,
 };
 use crate::params::{ParamError, Params};
 
@@ -200,6 +200,9 @@ impl BalanceModel for Model {
     }
     fn hip_inertia(&self) -> f64 {
         dispatch!(self, m => m.hip_inertia())
+    }
+    fn figure(&self, out: &Outputs) -> Figure {
+        dispatch!(self, m => m.figure(out))
     }
 }
 

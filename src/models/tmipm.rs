@@ -10,8 +10,8 @@
 
 use super::leg::{HeldLegPendulum, STATES};
 use crate::model::{
-    BalanceModel, Capabilities, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel, State,
-    StateVar,
+    BalanceModel, Capabilities, Figure, Input, LipmEquivalent, ModelInfo, Outputs, RegisteredModel,
+    State, StateVar,
 };
 use crate::params::Params;
 
@@ -63,5 +63,8 @@ impl BalanceModel for Tmipm {
     }
     fn lipm(&self) -> LipmEquivalent {
         self.body.lipm()
+    }
+    fn figure(&self, out: &Outputs) -> Figure {
+        self.body.figure(out, ["main mass", "swing leg", "", ""])
     }
 }

@@ -1,15 +1,15 @@
 //! Foxglove's well-known messages in our MCAP files, built with the `foxglove` crate (its
-//! protobuf schemas and encoding): `foxglove.SceneUpdate` draws the pendulum in the 3D panel,
+//! protobuf schemas and encoding): `foxglove.SceneUpdate` draws each unit's scene in the 3D panel,
 //! `foxglove.Log` lists the events in the Log panel.
 
 use foxglove::schemas::{
-    line_primitive, log, Color, LinePrimitive, Log, Point3, Pose, Quaternion, SceneEntity,
-    SceneUpdate, SpherePrimitive, Timestamp, Vector3,
+    line_primitive, log, ArrowPrimitive, Color, CubePrimitive, LinePrimitive, Log, Point3, Pose,
+    Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, TextPrimitive, Timestamp, Vector3,
 };
 use foxglove::Encode;
 
 use super::format::time_nanos;
-use super::pendulum::{COP_RGB, CP_RGB};
+use super::scene::Shape;
 
 /// Frame of every scene entity (the 3D panel's display frame).
 pub const SCENE_FRAME: &str = "world";
@@ -33,109 +33,109 @@ pub fn timestamp(time: f64) -> Timestamp {
     Timestamp::new(sec, (ns % 1_000_000_000) as u32)
 }
 
-fn point(x: f64, z: f64) -> Point3 {
-    Point3 { x, y: 0.0, z }
-}
-
-fn rgb(r: f64, g: f64, b: f64) -> Option<Color> {
-    Some(Color { r, g, b, a: 1.0 })
+fn point([x, y, z]: [f64; 3]) -> Point3 {
+    Point3 { x, y, z }
 }
 
 fn rgb8([r, g, b]: [u8; 3]) -> Option<Color> {
-    rgb(
-        f64::from(r) / 255.0,
-        f64::from(g) / 255.0,
-        f64::from(b) / 255.0,
-    )
+    Some(Color {
+        r: f64::from(r) / 255.0,
+        g: f64::from(g) / 255.0,
+        b: f64::from(b) / 255.0,
+        a: 1.0,
+    })
 }
 
-fn at(x: f64, z: f64) -> Option<Pose> {
+/// A pose at `[x, y, z]` turned by `yaw` about z and then `pitch` about y (rad).
+fn pose([x, y, z]: [f64; 3], yaw: f64, pitch: f64) -> Option<Pose> {
+    let (sy, cy) = (0.5 * yaw).sin_cos();
+    let (sp, cp) = (0.5 * pitch).sin_cos();
     Some(Pose {
-        position: Some(Vector3 { x, y: 0.0, z }),
+        position: Some(Vector3 { x, y, z }),
+        // q = q_yaw * q_pitch.
         orientation: Some(Quaternion {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-            w: 1.0,
+            x: -sy * sp,
+            y: cy * sp,
+            z: sy * cp,
+            w: cy * cp,
         }),
     })
 }
 
-fn ball(x: f64, z: f64, diameter: f64, color: Option<Color>) -> SpherePrimitive {
-    SpherePrimitive {
-        pose: at(x, z),
-        size: Some(Vector3 {
-            x: diameter,
-            y: diameter,
-            z: diameter,
-        }),
-        color,
-    }
+fn size([x, y, z]: [f64; 3]) -> Option<Vector3> {
+    Some(Vector3 { x, y, z })
 }
 
-/// One pose of a unit's pendulum as a scene entity `unit` (replacing its previous pose): the
-/// leg from the ankle (origin) to the COM `(x, z)`, the COM as a ball, and, where streamed,
-/// the CoP and the capture point on the ground, in the colours of [`super::pendulum`].
-pub fn pendulum_scene(
-    unit: &str,
-    time: f64,
-    com: (f64, f64),
-    cop: Option<f64>,
-    cp: Option<f64>,
-) -> SceneUpdate {
-    let (x, z) = com;
-    let mut spheres = vec![ball(x, z, 0.08, rgb(0.9, 0.9, 0.9))];
-    if let Some(c) = cop {
-        spheres.push(ball(c, 0.0, 0.03, rgb8(COP_RGB)));
-    }
-    if let Some(c) = cp {
-        spheres.push(ball(c, 0.0, 0.03, rgb8(CP_RGB)));
+/// One pose of a unit's scene ([`super::scene`]) as the scene entity `unit`, replacing its
+/// previous pose: balls as spheres (labelled points also get a text), boxes as cubes, polylines
+/// as line strips, arrows as arrows.
+pub fn scene_update(unit: &str, time: f64, shapes: &[Shape]) -> SceneUpdate {
+    let mut e = SceneEntity {
+        timestamp: Some(timestamp(time)),
+        frame_id: SCENE_FRAME.into(),
+        id: unit.into(),
+        ..Default::default()
+    };
+    for shape in shapes {
+        match shape {
+            Shape::Balls(name, balls) => {
+                for b in balls {
+                    e.spheres.push(SpherePrimitive {
+                        pose: pose(b.centre, 0.0, 0.0),
+                        size: size([2.0 * b.radius; 3]),
+                        color: rgb8(b.rgb),
+                    });
+                    if *name == "points" {
+                        let [x, y, z] = b.centre;
+                        e.texts.push(TextPrimitive {
+                            pose: pose([x, y, z + 0.04], 0.0, 0.0),
+                            billboard: true,
+                            font_size: 12.0,
+                            scale_invariant: true,
+                            color: rgb8(b.rgb),
+                            text: b.label.into(),
+                        });
+                    }
+                }
+            }
+            Shape::Boxes(_, boxes) => e.cubes.extend(boxes.iter().map(|c| CubePrimitive {
+                pose: pose(c.centre, 0.0, c.pitch),
+                size: size(c.half.map(|h| 2.0 * h)),
+                color: rgb8(c.rgb),
+            })),
+            Shape::Lines(_, strips, rgb) => e.lines.extend(strips.iter().map(|l| LinePrimitive {
+                r#type: line_primitive::Type::LineStrip as i32,
+                pose: pose([0.0; 3], 0.0, 0.0),
+                thickness: 0.015,
+                scale_invariant: false,
+                points: l.iter().copied().map(point).collect(),
+                color: rgb8(*rgb),
+                ..Default::default()
+            })),
+            Shape::Arrows(_, arrows, rgb) => {
+                e.arrows.extend(arrows.iter().map(|&(origin, v)| {
+                    let length = v[0].hypot(v[2]);
+                    // Foxglove's arrow points along +x of its pose.
+                    let (yaw, pitch) = if v[0] < 0.0 {
+                        (std::f64::consts::PI, -v[2].atan2(-v[0]))
+                    } else {
+                        (0.0, -v[2].atan2(v[0]))
+                    };
+                    ArrowPrimitive {
+                        pose: pose(origin, yaw, pitch),
+                        shaft_length: 0.8 * length,
+                        shaft_diameter: 0.015,
+                        head_length: 0.2 * length,
+                        head_diameter: 0.04,
+                        color: rgb8(*rgb),
+                    }
+                }))
+            }
+        }
     }
     SceneUpdate {
         deletions: Vec::new(),
-        entities: vec![SceneEntity {
-            timestamp: Some(timestamp(time)),
-            frame_id: SCENE_FRAME.into(),
-            id: unit.into(),
-            lines: vec![LinePrimitive {
-                r#type: line_primitive::Type::LineStrip as i32,
-                pose: at(0.0, 0.0),
-                thickness: 0.02,
-                scale_invariant: false,
-                points: vec![point(0.0, 0.0), point(x, z)],
-                color: rgb(0.7, 0.7, 0.7),
-                ..Default::default()
-            }],
-            spheres,
-            ..Default::default()
-        }],
-    }
-}
-
-/// Moves the pendulum of a scene made by [`pendulum_scene`] with the same `cop`/`cp`
-/// presence (the caller keeps that constant): only numbers change, nothing is allocated.
-pub fn move_pendulum(
-    scene: &mut SceneUpdate,
-    time: f64,
-    com: (f64, f64),
-    cop: Option<f64>,
-    cp: Option<f64>,
-) {
-    let Some(e) = scene.entities.first_mut() else {
-        return;
-    };
-    let (x, z) = com;
-    e.timestamp = Some(timestamp(time));
-    if let Some(end) = e.lines.first_mut().and_then(|l| l.points.get_mut(1)) {
-        *end = point(x, z);
-    }
-    let ground = [cop, cp].into_iter().flatten().map(|g| (g, 0.0));
-    for (ball, (bx, bz)) in e
-        .spheres
-        .iter_mut()
-        .zip(std::iter::once((x, z)).chain(ground))
-    {
-        ball.pose = at(bx, bz);
+        entities: vec![e],
     }
 }
 
@@ -158,11 +158,43 @@ pub fn event_log(time: f64, line: &str, unit: &str, warning: bool) -> Log {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::telemetry::scene::{Ball, Cuboid};
     use foxglove::Decode;
 
     #[test]
-    fn a_scene_round_trips_with_the_leg_from_ankle_to_com() {
-        let s = pendulum_scene("lipm", 1.25, (0.03, 0.8), Some(0.01), Some(0.05));
+    fn a_scene_round_trips_with_every_part() {
+        let shapes = vec![
+            Shape::Boxes(
+                "foot",
+                vec![Cuboid {
+                    centre: [0.0, 0.0, -0.01],
+                    half: [0.05, 0.04, 0.01],
+                    pitch: 0.0,
+                    rgb: [1, 2, 3],
+                    label: "foot",
+                }],
+            ),
+            Shape::Lines(
+                "body/links",
+                vec![vec![[0.0; 3], [0.03, 0.0, 0.8]]],
+                [4, 5, 6],
+            ),
+            Shape::Balls(
+                "points",
+                vec![Ball {
+                    centre: [0.03, 0.0, 0.8],
+                    radius: 0.02,
+                    rgb: [7, 8, 9],
+                    label: "COM",
+                }],
+            ),
+            Shape::Arrows(
+                "push",
+                vec![([-0.2, 0.0, 0.8], [0.23, 0.0, 0.0])],
+                [9, 9, 9],
+            ),
+        ];
+        let s = scene_update("lipm", 1.25, &shapes);
         let mut buf = Vec::new();
         encode(&s, &mut buf).expect("encodes");
         let back = SceneUpdate::decode(buf.as_slice()).expect("decodes");
@@ -170,26 +202,37 @@ mod tests {
         let e = &back.entities[0];
         assert_eq!((e.id.as_str(), e.frame_id.as_str()), ("lipm", "world"));
         assert_eq!(e.timestamp, Some(Timestamp::new(1, 250_000_000)));
-        assert_eq!(e.lines[0].points, vec![point(0.0, 0.0), point(0.03, 0.8)]);
-        let centres: Vec<(f64, f64)> = e
-            .spheres
-            .iter()
-            .filter_map(|b| b.pose.as_ref().and_then(|p| p.position.as_ref()))
-            .map(|p| (p.x, p.z))
-            .collect();
-        assert_eq!(centres, vec![(0.03, 0.8), (0.01, 0.0), (0.05, 0.0)]);
-        let mut moved = pendulum_scene("lipm", 0.0, (0.0, 0.8), Some(0.0), Some(0.0));
-        move_pendulum(&mut moved, 1.25, (0.03, 0.8), Some(0.01), Some(0.05));
-        assert_eq!(
-            moved, s,
-            "moving a scene gives the scene made at the new pose"
-        );
+        assert_eq!(e.lines[0].points[1], point([0.03, 0.0, 0.8]));
+        assert_eq!((e.cubes.len(), e.spheres.len(), e.texts.len()), (1, 1, 1));
+        assert_eq!(e.texts[0].text, "COM");
+        let arrow = &e.arrows[0];
+        assert!((arrow.shaft_length + arrow.head_length - 0.23).abs() < 1e-12);
         let (name, encoding, data) = schema::<SceneUpdate>().expect("a schema");
         assert_eq!(
             (name.as_str(), encoding.as_str()),
             ("foxglove.SceneUpdate", "protobuf")
         );
         assert!(!data.is_empty());
+    }
+
+    #[test]
+    fn a_backward_push_arrow_points_backward() {
+        let s = scene_update(
+            "u",
+            0.0,
+            &[Shape::Arrows(
+                "push",
+                vec![([0.2, 0.0, 0.5], [-0.2, 0.0, 0.0])],
+                [0; 3],
+            )],
+        );
+        let q = s.entities[0].arrows[0]
+            .pose
+            .as_ref()
+            .and_then(|p| p.orientation.as_ref())
+            .expect("orientation");
+        // Turned half way round about z: +x becomes -x.
+        assert!((q.z.abs() - 1.0).abs() < 1e-12 && q.w.abs() < 1e-12);
     }
 
     #[test]

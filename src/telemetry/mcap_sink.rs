@@ -6,9 +6,9 @@
 //! group's fields (schema encoding `protobuf`, a `FileDescriptorSet`; see [`super::protobuf`]),
 //! `ipm/<run>/<unit>/event` (JSON with a `jsonschema`) and the same events as Foxglove's
 //! well-known `foxglove.Log` on `ipm/<run>/<unit>/log` (Foxglove's Log panel lists them), and,
-//! for units with `com.x` and `com.z`, the pendulum as a `foxglove.SceneUpdate` on
-//! `ipm/<run>/<unit>/scene` every 10 ms of simulation time (the 3D panel; see
-//! [`super::foxglove_msgs`]). Channel metadata: `run`, `unit`, `group`, `signals` (the original
+//! for units with `com.x` and `com.z`, their 3D scene ([`super::scene`]: body, foot, labelled
+//! points, push, capture band) as a `foxglove.SceneUpdate` on `ipm/<run>/<unit>/scene` every
+//! 10 ms of simulation time (the 3D panel; see [`super::foxglove_msgs`]). Channel metadata: `run`, `unit`, `group`, `signals` (the original
 //! names, in field order after `time`) and `units`.
 //! `log_time = publish_time =` simulation time in ns, so Foxglove and PlotJuggler plot on the
 //! simulation clock. Metadata records: `ipm` (format and software versions, written first)
@@ -27,11 +27,11 @@ use serde_json::{json, Value};
 use foxglove::schemas::{Log, SceneUpdate};
 
 use super::format::{signal_groups, time_nanos, Event, EventKind, RunParams, Signal, StateBatch};
-use super::foxglove_msgs::{encode, event_log, move_pendulum, pendulum_scene, schema};
+use super::foxglove_msgs::{encode, event_log, scene_update, schema};
 use super::keys::{key, Stream};
 use super::mcap_writer::McapWriter;
-use super::pendulum::{pose_rows, PendulumColumns};
 use super::protobuf::FlatMessage;
+use super::scene::{pose_rows, UnitScene};
 use super::sink::{create_new_file, Sink};
 use super::TelemetryError;
 
@@ -74,14 +74,11 @@ fn event_schema() -> Value {
     })
 }
 
-/// A unit's scene channel: its id, the time of its last pose and that pose, moved for the next
-/// one (building a scene anew costs more than writing it).
+/// A unit's scene channel: its id, the time of its last pose, and how the unit is drawn.
 struct Scene {
     id: u16,
     last: f64,
-    /// Whether the pose has a CoP and a capture point ball.
-    ground: (bool, bool),
-    update: SceneUpdate,
+    drawing: UnitScene,
 }
 
 /// Writes telemetry into an MCAP file.
@@ -91,8 +88,10 @@ pub struct McapSink<W: Write = BufWriter<File>> {
     states: HashMap<(String, String, Vec<Signal>), Vec<GroupChannel>>,
     /// Per unit: the JSON event channel and its `foxglove.Log` twin.
     events: HashMap<(String, String), (u16, u16)>,
-    /// Per unit with a pendulum: its scene channel and last pose.
+    /// Per unit with a scene: its scene channel, last pose and drawing.
     scenes: HashMap<(String, String), Scene>,
+    /// Per unit: its announced parameters (which model to draw, with what foot).
+    announced: HashMap<(String, String), RunParams>,
     buf: Vec<u8>,
     fmt: ryu::Buffer,
     failed: Option<String>,
@@ -134,6 +133,7 @@ impl<W: Write> McapSink<W> {
             states: HashMap::new(),
             events: HashMap::new(),
             scenes: HashMap::new(),
+            announced: HashMap::new(),
             buf: Vec::with_capacity(512),
             fmt: ryu::Buffer::new(),
             failed: None,
@@ -199,23 +199,23 @@ impl<W: Write> McapSink<W> {
         r.map_err(|e| self.fail(e))
     }
 
-    /// Writes a batch's pendulum poses (every [`super::pendulum::POSE_EVERY`]) as scene updates.
+    /// Writes a batch's scene poses (every [`super::scene::POSE_EVERY`]) as scene updates.
     fn scene(&mut self, b: &StateBatch) -> Result<(), TelemetryError> {
-        let Some(cols) = PendulumColumns::of(b) else {
-            return Ok(());
-        };
         let k = (b.run.clone(), b.unit.clone());
-        let ground = (cols.zmp.is_some(), cols.cp.is_some());
         let mut scene = match self.scenes.remove(&k) {
             Some(s) => s,
             None => {
+                // The announcement is only needed to start the drawing.
+                let announced = self.announced.remove(&k);
+                let Some(drawing) = UnitScene::new(b, announced.as_ref()) else {
+                    return Ok(());
+                };
                 let topic = format!("ipm/{}/{}/scene", b.run, b.unit);
                 let id = self.add_foxglove_channel::<SceneUpdate>(&topic, &b.run, &b.unit)?;
                 Scene {
                     id,
                     last: f64::NEG_INFINITY,
-                    ground: (false, false),
-                    update: SceneUpdate::default(),
+                    drawing,
                 }
             }
         };
@@ -223,16 +223,11 @@ impl<W: Write> McapSink<W> {
         let mut buf = std::mem::take(&mut self.buf);
         let mut result = Ok(());
         for r in rows {
-            let value = |c: Option<usize>| c.map(|c| b.values[c][r]);
-            let (t, com) = (b.time[r], (b.values[cols.x][r], b.values[cols.z][r]));
-            let (cop, cp) = (value(cols.zmp), value(cols.cp));
-            if scene.update.entities.is_empty() || scene.ground != ground {
-                scene.update = pendulum_scene(&b.unit, t, com, cop, cp);
-                scene.ground = ground;
-            } else {
-                move_pendulum(&mut scene.update, t, com, cop, cp);
-            }
-            if let Err(message) = encode(&scene.update, &mut buf) {
+            let t = b.time[r];
+            let mut shapes = scene.drawing.fixed_shapes();
+            shapes.extend(scene.drawing.shapes(b, r));
+            let update = scene_update(&b.unit, t, &shapes);
+            if let Err(message) = encode(&update, &mut buf) {
                 result = Err(TelemetryError::Mcap {
                     path: self.path.clone(),
                     message,
@@ -296,6 +291,8 @@ impl<W: Write> McapSink<W> {
 
 impl<W: Write> Sink for McapSink<W> {
     fn params(&mut self, p: &RunParams) -> Result<(), TelemetryError> {
+        self.announced
+            .insert((p.run.clone(), p.unit.clone()), p.clone());
         let mut meta = BTreeMap::from([
             ("run".to_string(), p.run.clone()),
             ("unit".to_string(), p.unit.clone()),

@@ -8,10 +8,11 @@
 //! - [`publisher`]: [`Publisher`], an [`crate::run::Observer`] that never blocks or fails the
 //!   simulation.
 //! - [`recorder`]: subscribes and writes [`sink::Sink`]s until stopped; [`mcap_sink`] is the
-//!   MCAP file ([`foxglove_msgs`]: Foxglove's scene and log messages; [`pendulum`]: what it and
+//!   MCAP file ([`foxglove_msgs`]: Foxglove's scene and log messages; [`scene`]: what it and
 //!   the Rerun recording of the `ipm-viewer` crate draw in 3D); [`recover`] salvages an MCAP
 //!   cut short by a crash.
-//! - [`direct`]: recording without Zenoh (the study's chosen runs, a co-simulation's results).
+//! - [`direct`]: recording without Zenoh (the study's chosen runs, a co-simulation's results);
+//!   [`walking_run`]: a push-recovery run of the walking engine.
 //!
 //! This module owns everything that knows Zenoh or MCAP (Rerun: `ipm-viewer`); the run loop
 //! stays unaware.
@@ -28,8 +29,6 @@ pub mod mcap_sink;
 #[cfg(feature = "telemetry")]
 pub mod mcap_writer;
 #[cfg(feature = "telemetry")]
-pub mod pendulum;
-#[cfg(feature = "telemetry")]
 pub mod protobuf;
 pub mod publisher;
 #[cfg(feature = "telemetry")]
@@ -37,8 +36,12 @@ pub mod recorder;
 #[cfg(feature = "telemetry")]
 pub mod recover;
 pub mod rows;
+#[cfg(feature = "telemetry")]
+pub mod scene;
 pub mod session;
 pub mod signals;
+#[cfg(feature = "telemetry")]
+pub mod walking_run;
 #[cfg(feature = "telemetry")]
 pub mod sink;
 
@@ -92,6 +95,9 @@ pub enum TelemetryError {
         /// What failed.
         message: String,
     },
+    /// A run being recorded directly failed.
+    #[error("{0}")]
+    Run(String),
     /// Bad input for direct recording (a co-simulation CSV).
     #[error("{path}: {message}")]
     Input {

@@ -200,9 +200,13 @@ def _decode_mcap_message(schema, channel, data):
         msg = DecoderFactory().decoder_for("protobuf", schema)(data)
         if schema.name == "foxglove.SceneUpdate":
             (e,) = msg.entities
+            xyz = lambda v: (v.x, v.y, v.z)  # noqa: E731
             return {"time": e.timestamp.seconds + e.timestamp.nanos * 1e-9, "id": e.id, "frame": e.frame_id,
-                    "leg": [(p.x, p.y, p.z) for p in e.lines[0].points],
-                    "balls": [(b.pose.position.x, b.pose.position.z) for b in e.spheres]}
+                    "lines": [[xyz(p) for p in line.points] for line in e.lines],
+                    "spheres": [xyz(b.pose.position) for b in e.spheres],
+                    "texts": [(t.text, xyz(t.pose.position)) for t in e.texts],
+                    "cubes": [(xyz(c.pose.position), xyz(c.size)) for c in e.cubes],
+                    "arrows": [(xyz(a.pose.position), a.shaft_length + a.head_length) for a in e.arrows]}
         return {"time": msg.timestamp.seconds + msg.timestamp.nanos * 1e-9, "level": msg.level,
                 "message": msg.message, "name": msg.name}
     if channel.message_encoding == "protobuf":

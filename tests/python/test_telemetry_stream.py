@@ -133,16 +133,18 @@ def test_rerun_loads_the_rrd_with_plots_world_and_events(recorded):
     assert list(com.iloc[0])[:2] == [float(rows[0]["x0_m"]), float(rows[0]["xdot0_mps"])]
     world = store.reader(index="sim_time", contents="/world/**").to_pandas()
     wcols = " ".join(map(str, world.columns))
-    for e in ("leg", "com", "ground"):
+    # The moving parts of the scene (the foot and the capture band are static).
+    for e in ("body/links", "body/masses", "points"):
         assert f"/world/direct/lipm_ankle_x0_v0.1/{e}" in wcols
     ev = store.reader(index="sim_time", contents="/events/**").to_pandas()
     assert any("/events/direct/" in str(c) for c in ev.columns)
 
 
-def test_mcap_draws_the_pendulum_for_foxgloves_3d_panel_every_10_ms(recorded):
+def test_mcap_draws_the_model_for_foxgloves_3d_panel_every_10_ms(recorded):
     """`ipm/<run>/<unit>/scene`: Foxglove's well-known foxglove.SceneUpdate (decoded here by the
     protobuf runtime from the schema in the file), one pose per 10 ms of simulation time: the
-    leg from the ankle to the COM, the COM, CoP and capture point as balls."""
+    foot, the capture band, the LIPM's massless leg from the ankle to its mass at the COM, and
+    the COM, ZMP, capture point and CMP as labelled balls where the samples put them."""
     from mcap.reader import make_reader
 
     unit = "lipm_ankle_x0_v0.1"
@@ -158,8 +160,21 @@ def test_mcap_draws_the_pendulum_for_foxgloves_3d_panel_every_10_ms(recorded):
         s = samples[10 * k]
         assert pose["time"] == pytest.approx(s["time"], abs=1e-9)
         assert (pose["id"], pose["frame"]) == (unit, "world")
-        assert pose["leg"] == [(0.0, 0.0, 0.0), (s["com.x"], 0.0, s["com.z"])]
-        assert pose["balls"] == [(s["com.x"], s["com.z"]), (s["zmp"], 0.0), (s["cp"], 0.0)]
+        com = (s["com.x"], 0.0, s["com.z"])
+        band, leg = pose["lines"]
+        assert leg == [(0.0, 0.0, 0.0), com]
+        # The ankle alone holds capture points over the 10 cm foot.
+        assert band == [(-0.05, 0.0, 0.002), (0.05, 0.0, 0.002)]
+        assert pose["spheres"][0] == com, "the LIPM's whole mass at the COM"
+        assert pose["texts"] == [
+            ("COM", (com[0], 0.0, com[2] + 0.04)),
+            ("ZMP", (s["zmp"], 0.0, 0.04)),
+            ("CP", (s["cp"], 0.0, 0.04)),
+            ("CMP", (s["cmp"], 0.0, 0.04)),
+        ]
+        (foot_centre, foot_size), = pose["cubes"]
+        assert foot_size[0] == pytest.approx(0.10) and foot_centre[0] == pytest.approx(0.0)
+        assert pose["arrows"] == [], "no push in this run"
 
 
 def rrd_layout(path):
@@ -182,7 +197,7 @@ def rrd_layout(path):
     return views, sorted(tabs)
 
 
-def test_the_rrd_opens_with_a_tab_per_unit_showing_its_pendulum_events_and_plots(recorded):
+def test_the_rrd_opens_with_a_tab_per_unit_showing_its_scene_events_and_plots(recorded):
     from rerun.experimental import RrdReader
 
     views, tabs = rrd_layout(recorded / "s.rrd")
@@ -192,7 +207,7 @@ def test_the_rrd_opens_with_a_tab_per_unit_showing_its_pendulum_events_and_plots
     plots = {str(c).split(":")[0] for c in store.reader(index="sim_time", contents="/plots/**").to_pandas().columns}
     expected = set()
     for u in units:
-        expected |= {("3D", "pendulum", f"/world/direct/{u}"), ("TextLog", "events", f"/events/direct/{u}"),
+        expected |= {("3D", "scene", f"/world/direct/{u}"), ("TextLog", "events", f"/events/direct/{u}"),
                      ("TextDocument", "parameters", f"/params/direct/{u}")}
         groups = [p.rsplit("/", 1)[1] for p in plots if p.startswith(f"/plots/direct/{u}/")]
         assert sorted(groups) == ["applied", "com", "input", "main"], groups

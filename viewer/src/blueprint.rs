@@ -2,19 +2,24 @@
 //! `.rrd` (or streaming to a viewer) shows each run's pendulum, events and plots side by
 //! side instead of Rerun's guess from the entity tree.
 //!
-//! A tab holds, left, the 3D pendulum (`/world/<run>/<unit>`), the events
+//! A tab holds, left, the 3D scene (`/world/<run>/<unit>`: the body as its model is, or the
+//! walking robot), the events
 //! (`/events/<run>/<unit>`) and the parameters (`/params/<run>/<unit>`); right, one time series
 //! view per signal group (`/plots/<run>/<unit>/<group>`), the groups in stream order. The
 //! entity paths are those [`crate::rrd`] writes.
 
 use re_sdk::blueprint::{
-    Blueprint, ContainerLike, Horizontal, Spatial3DView, Tabs, TextDocumentView, TextLogView,
-    TimeSeriesView, Vertical,
+    Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial3DView, Tabs,
+    TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
+use re_sdk_types::blueprint::components::PanelState;
 
 /// Units beyond which the layout is Rerun's own (views chosen from the entity tree): the
 /// viewer slows down with thousands of views (a study's whole grid).
 pub const MAX_UNIT_TABS: usize = 64;
+
+/// Plots of one tab stacked in a column; beyond this many they are tabs of their own.
+const MAX_STACKED_PLOTS: usize = 6;
 
 /// What one unit's tab shows.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -35,7 +40,7 @@ impl UnitView {
         let mut left: Vec<ContainerLike> = Vec::new();
         if self.world {
             left.push(
-                Spatial3DView::new("pendulum")
+                Spatial3DView::new("scene")
                     .with_origin(base("world"))
                     .into(),
             );
@@ -64,8 +69,21 @@ impl UnitView {
         } else {
             self.unit.clone()
         };
-        Horizontal::new([Vertical::new(left).into(), Vertical::new(plots).into()])
-            .with_column_shares([1.0, 2.0])
+        // The 3D scene is what a person watches first: the larger part of the left column.
+        let shares: Vec<f32> = left
+            .iter()
+            .enumerate()
+            .map(|(i, _)| if i == 0 && self.world { 3.0 } else { 1.0 })
+            .collect();
+        // Up to six plots stack; more (the walking engine has a dozen groups) become tabs, each
+        // plot tall enough to read.
+        let plots: ContainerLike = if plots.len() > MAX_STACKED_PLOTS {
+            Tabs::new(plots).into()
+        } else {
+            Vertical::new(plots).into()
+        };
+        Horizontal::new([Vertical::new(left).with_row_shares(shares).into(), plots])
+        .with_column_shares([1.2, 1.0])
             .with_name(name)
             .into()
     }
@@ -80,5 +98,15 @@ pub fn recording_layout(units: &[UnitView]) -> Blueprint {
     }
     let several_runs = units.iter().any(|u| u.run != units[0].run);
     let tabs: Vec<ContainerLike> = units.iter().map(|u| u.tab(several_runs)).collect();
-    Blueprint::new(Tabs::new(tabs)).with_auto_views(false)
+    // The views fill the window: the blueprint tree and the selection start collapsed, the
+    // time panel on the simulation clock.
+    Blueprint::new(Tabs::new(tabs))
+        .with_auto_views(false)
+        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+        .with_time_panel(
+            TimePanel::new()
+                .with_state(PanelState::Collapsed)
+                .with_timeline(crate::rrd::TIMELINE),
+        )
 }

@@ -22,14 +22,13 @@ use std::time::Duration;
 use re_sdk::blueprint::BlueprintActivation;
 use re_sdk::log::TimeColumn;
 use re_sdk::{RecordingStream, RecordingStreamBuilder};
-use re_sdk_types::archetypes::{
-    LineStrips3D, Points3D, Scalars, SeriesLines, TextDocument, TextLog,
-};
-use re_sdk_types::components::{Color, LineStrip3D, TextLogLevel};
+use re_sdk_types::archetypes::{Scalars, SeriesLines, TextDocument, TextLog};
+use re_sdk_types::components::TextLogLevel;
 
 use crate::blueprint::{recording_layout, UnitView, MAX_UNIT_TABS};
+use crate::scene3d;
 use ipm::telemetry::format::{signal_groups, Event, EventKind, RunParams, StateBatch};
-use ipm::telemetry::pendulum::{pose_rows, PendulumColumns, COP_RGB, CP_RGB};
+use ipm::telemetry::scene::{pose_rows, UnitScene};
 use ipm::telemetry::sink::{create_new_file, Sink};
 use ipm::telemetry::TelemetryError;
 
@@ -44,8 +43,10 @@ const ROWS_PER_CHUNK: usize = 8192;
 pub struct RrdSink {
     rec: Option<RecordingStream>,
     path: PathBuf,
-    /// Simulation time of the last 3D pose per (run, unit).
-    last_pose: HashMap<(String, String), f64>,
+    /// Per (run, unit) with a 3D scene: the simulation time of its last pose and its drawing.
+    scenes: HashMap<(String, String), (f64, UnitScene)>,
+    /// Per (run, unit): its announced parameters, until its scene starts.
+    announced: HashMap<(String, String), RunParams>,
     /// Plot entities whose series names are logged.
     named: HashSet<String>,
     /// Rows per (run, unit) not yet sent: Rerun pays per chunk (schema, ids), so rows are
@@ -79,7 +80,8 @@ impl RrdSink {
         Ok(Self {
             rec: Some(rec),
             path,
-            last_pose: HashMap::new(),
+            scenes: HashMap::new(),
+            announced: HashMap::new(),
             named: HashSet::new(),
             pending: HashMap::new(),
             live: false,
@@ -102,7 +104,8 @@ impl RrdSink {
         Ok(Self {
             rec: Some(rec),
             path: PathBuf::from(url),
-            last_pose: HashMap::new(),
+            scenes: HashMap::new(),
+            announced: HashMap::new(),
             named: HashSet::new(),
             pending: HashMap::new(),
             live: true,
@@ -216,84 +219,36 @@ impl RrdSink {
     }
 
     fn send_world(&mut self, b: &StateBatch) -> Result<(), TelemetryError> {
-        let Some(PendulumColumns {
-            x: ix,
-            z: iz,
-            zmp: izmp,
-            cp: icp,
-        }) = PendulumColumns::of(b)
-        else {
+        let k = (b.run.clone(), b.unit.clone());
+        let base = format!("world/{}/{}", b.run, b.unit);
+        if !self.scenes.contains_key(&k) {
+            // The announcement is only needed to start the drawing.
+            let announced = self.announced.remove(&k);
+            let Some(drawing) = UnitScene::new(b, announced.as_ref()) else {
+                return Ok(());
+            };
+            let rec = self.rec()?;
+            scene3d::log_fixed(rec, &base, &drawing.fixed_shapes()).map_err(|e| self.err(e))?;
+            self.scenes.insert(k.clone(), (f64::NEG_INFINITY, drawing));
+        }
+        let Some((last, drawing)) = self.scenes.get_mut(&k) else {
             return Ok(());
         };
-        let k = (b.run.clone(), b.unit.clone());
-        let mut last = self.last_pose.get(&k).copied().unwrap_or(f64::NEG_INFINITY);
-        let rows = pose_rows(&b.time, &mut last);
+        let rows = pose_rows(&b.time, last);
         if rows.is_empty() {
             return Ok(());
         }
-        self.last_pose.insert(k, last);
         let times: Vec<f64> = rows.iter().map(|&r| b.time[r]).collect();
-        let at = |c: usize, r: usize| b.values[c][r] as f32;
-        let com: Vec<[f32; 3]> = rows.iter().map(|&r| [at(ix, r), 0.0, at(iz, r)]).collect();
-        let strips: Vec<LineStrip3D> = com
-            .iter()
-            .map(|c| LineStrip3D::from([[0.0f32, 0.0, 0.0], *c]))
-            .collect();
-        let base = format!("world/{}/{}", b.run, b.unit);
+        let poses: Vec<_> = rows.iter().map(|&r| drawing.shapes(b, r)).collect();
         let rec = self.rec()?;
-        let index = || [TimeColumn::new_duration_secs(TIMELINE, times.clone())];
-        let ser = |e: re_sdk::SerializationError| TelemetryError::Rerun {
-            path: self.path.clone(),
-            message: e.to_string(),
-        };
-        let send = |path: String, cols: Vec<re_sdk::SerializedComponentColumn>| {
-            rec.send_columns(path, index(), cols)
-                .map_err(|e| TelemetryError::Rerun {
-                    path: self.path.clone(),
-                    message: e.to_string(),
-                })
-        };
-        send(
-            format!("{base}/com"),
-            Points3D::update_fields()
-                .with_positions(com.clone())
-                .columns_of_unit_batches()
-                .map_err(ser)?
-                .collect(),
-        )?;
-        send(
-            format!("{base}/leg"),
-            LineStrips3D::update_fields()
-                .with_strips(strips)
-                .columns_of_unit_batches()
-                .map_err(ser)?
-                .collect(),
-        )?;
-        if let (Some(izmp), Some(icp)) = (izmp, icp) {
-            let ground: Vec<[f32; 3]> = rows
-                .iter()
-                .flat_map(|&r| [[at(izmp, r), 0.0, 0.0], [at(icp, r), 0.0, 0.0]])
-                .collect();
-            let colors: Vec<Color> = rows
-                .iter()
-                .flat_map(|_| [COP_RGB, CP_RGB].map(|[r, g, b]| Color::from_rgb(r, g, b)))
-                .collect();
-            send(
-                format!("{base}/ground"),
-                Points3D::update_fields()
-                    .with_positions(ground)
-                    .with_colors(colors)
-                    .columns(std::iter::repeat_n(2, rows.len()))
-                    .map_err(ser)?
-                    .collect(),
-            )?;
-        }
-        Ok(())
+        scene3d::send_poses(rec, &base, &times, &poses).map_err(|e| self.err(e))
     }
 }
 
 impl Sink for RrdSink {
     fn params(&mut self, p: &RunParams) -> Result<(), TelemetryError> {
+        self.announced
+            .insert((p.run.clone(), p.unit.clone()), p.clone());
         let text = serde_json::to_string_pretty(&serde_json::json!({
             "run": p.run, "unit": p.unit, "params": p.params, "signals": p.signals, "software": p.software,
         }))

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
+use ipm::telemetry::walking_run::WalkingPush;
 use ipm_fmu::cosim::SystemSpec;
 
 use super::cosim::{after_cosim, CosimTelemetryArgs};
@@ -25,7 +26,7 @@ pub struct AllArgs {
     study: StudyArgs,
 }
 
-/// Runs the main job into `OUT/{fmu,study,cosim}`.
+/// Runs the main job into `OUT/{fmu,study,cosim,walking}`.
 pub fn run(args: &AllArgs) -> CliResult {
     // The study's arguments are checked before anything is written.
     args.study.config()?;
@@ -38,7 +39,33 @@ pub fn run(args: &AllArgs) -> CliResult {
         ..Default::default()
     };
     after_study(&edges, &res)?;
-    run_walking_example(out)
+    run_walking_example(out)?;
+    record_walking_push(&out.join("walking"))
+}
+
+/// The walking engine recovering from a push, recorded directly into
+/// OUT/walking/push_recovery.{mcap,rrd} (the robot in 3D: what `ipm view` shows first).
+fn record_walking_push(dir: &Path) -> CliResult {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let recordings = OutputArgs::fresh_files(dir, "push_recovery")?;
+    let mut sinks = recordings.sinks("walking")?;
+    let push = WalkingPush::default();
+    let recorded = ipm::telemetry::walking_run::record_walking_push(
+        &mut sinks,
+        "walking",
+        "engine",
+        &push,
+    );
+    let files = sinks.finish_all();
+    let samples = recorded?;
+    for f in files? {
+        println!(
+            "walking: recorded {samples} steps of a {} N s push recovery into {}",
+            push.force.0.hypot(push.force.1) * push.duration,
+            f.display()
+        );
+    }
+    Ok(())
 }
 
 /// The walking example on the FMUs just packaged into OUT/fmu, results into OUT/cosim.

@@ -1,0 +1,187 @@
+//! The walking engine recorded directly: a push-recovery run of the engine unit (walking on its
+//! own plant with its default parameters) into a sink, every Real output at every step plus the
+//! push, with its events (push start and end, strategy switches, footsteps, a fall). The main
+//! job writes it to `out/walking/`; the viewer draws the robot from it.
+
+use serde_json::{json, Value};
+
+use super::format::{Event, EventKind, RunParams, Signal};
+use super::rows::RowBuffer;
+use super::sink::Sink;
+use super::TelemetryError;
+use crate::engine::unit::EngineUnit;
+use crate::unit::{Causality, VarType};
+
+/// Samples per batch handed to the sink.
+const BATCH: usize = 1000;
+
+/// The push of a walking run: a constant force over an interval.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WalkingPush {
+    /// Length of the run, s.
+    pub seconds: f64,
+    /// Step of the engine, s.
+    pub step: f64,
+    /// When the push starts, s.
+    pub at: f64,
+    /// How long it acts, s.
+    pub duration: f64,
+    /// Force on the COM `(x forward, y left)`, N.
+    pub force: (f64, f64),
+}
+
+impl Default for WalkingPush {
+    /// 8 s of walking at 1 ms with a 4 N s forward push (40 N for 0.1 s) at 3 s, mid-gait: the
+    /// engine recovers it with its default strategies (ankle, hip, then a step).
+    fn default() -> Self {
+        Self {
+            seconds: 8.0,
+            step: 1e-3,
+            at: 3.0,
+            duration: 0.1,
+            force: (40.0, 0.0),
+        }
+    }
+}
+
+fn engine_error(e: impl std::fmt::Display) -> TelemetryError {
+    TelemetryError::Run(format!("the walking engine: {e}"))
+}
+
+/// Runs the engine with `push` and records it into `sink` as unit `unit` of run `run`; the
+/// samples written. The run stops early if the robot falls (the fall is recorded).
+pub fn record_walking_push(
+    sink: &mut dyn Sink,
+    run: &str,
+    unit: &str,
+    push: &WalkingPush,
+) -> Result<u64, TelemetryError> {
+    let mut engine = EngineUnit::new();
+    let real = |name: &str, causality: Causality| {
+        engine
+            .variables()
+            .iter()
+            .find(|v| v.name == name && v.causality == causality && v.var_type() == VarType::Real)
+            .map(|v| v.vr)
+            .ok_or_else(|| engine_error(format!("no Real variable `{name}`")))
+    };
+    let (fx, fy) = (real("push.fx", Causality::Input)?, real("push.fy", Causality::Input)?);
+    let outputs: Vec<(u32, Signal)> = engine
+        .variables()
+        .iter()
+        .filter(|v| v.causality == Causality::Output && v.var_type() == VarType::Real)
+        .map(|v| (v.vr, Signal::new(&v.name, v.unit)))
+        .collect();
+    let integer = |name: &str| {
+        engine
+            .variables()
+            .iter()
+            .find(|v| v.name == name && v.var_type() == VarType::Integer)
+            .map(|v| v.vr)
+    };
+    let (steps_vr, strategy_vr) = (integer("steps.done"), integer("strategy.code"));
+    let mut signals: Vec<Signal> = outputs.iter().map(|(_, s)| s.clone()).collect();
+    signals.push(Signal::new("push.fx", "N"));
+    signals.push(Signal::new("push.fy", "N"));
+    let mut params = serde_json::Map::new();
+    params.insert("engine".into(), json!("WalkingEngine"));
+    params.insert("push.at".into(), json!(push.at));
+    params.insert("push.duration".into(), json!(push.duration));
+    params.insert("push.fx".into(), json!(push.force.0));
+    params.insert("push.fy".into(), json!(push.force.1));
+    for (name, v) in crate::params::Params::default().entries() {
+        params.insert(name.into(), json!(v));
+    }
+    sink.params(&RunParams {
+        run: run.into(),
+        unit: unit.into(),
+        signals: signals.clone(),
+        params: Value::Object(params),
+        software: super::software(),
+    })?;
+    engine.initialize(0.0).map_err(engine_error)?;
+    let vrs: Vec<u32> = outputs.iter().map(|(vr, _)| *vr).collect();
+    let mut values = vec![0.0; vrs.len() + 2];
+    let mut rows = RowBuffer::new(run, unit, signals, BATCH);
+    let mut seq = 0;
+    let mut event = |sink: &mut dyn Sink, rows: &mut RowBuffer, time, kind, detail: String| {
+        if let Some(b) = rows.take() {
+            sink.state(&b)?;
+        }
+        let e = Event {
+            run: run.into(),
+            unit: unit.into(),
+            seq,
+            time,
+            kind,
+            detail,
+        };
+        seq += 1;
+        sink.event(&e)
+    };
+    let read_int = |e: &EngineUnit, vr: Option<u32>| vr.and_then(|vr| e.get_integer(vr).ok());
+    let (mut steps, mut strategy) = (read_int(&engine, steps_vr), read_int(&engine, strategy_vr));
+    let n = (push.seconds / push.step).round() as u64;
+    let mut pushing = false;
+    let mut samples = 0;
+    for k in 0..n {
+        let t = k as f64 * push.step;
+        let on = t >= push.at - 1e-12 && t < push.at + push.duration - 1e-12;
+        if on != pushing {
+            let kind = if on {
+                EventKind::PushStart
+            } else {
+                EventKind::PushEnd
+            };
+            let detail = format!("{} N, {} N", push.force.0, push.force.1);
+            event(sink, &mut rows, t, kind, detail)?;
+            pushing = on;
+        }
+        let (px, py) = if on { push.force } else { (0.0, 0.0) };
+        engine.set_real(fx, px, true).map_err(engine_error)?;
+        engine.set_real(fy, py, true).map_err(engine_error)?;
+        let report = engine.do_step(push.step).map_err(engine_error)?;
+        let now = t + push.step;
+        engine
+            .get_reals(&vrs, &mut values[..vrs.len()])
+            .map_err(engine_error)?;
+        values[vrs.len()] = px;
+        values[vrs.len() + 1] = py;
+        let (s, g) = (read_int(&engine, steps_vr), read_int(&engine, strategy_vr));
+        if s != steps {
+            let detail = format!("step {}", s.unwrap_or(0));
+            event(sink, &mut rows, now, EventKind::StepPlaced, detail)?;
+            steps = s;
+        }
+        if g != strategy {
+            let name = strategy_name(&engine);
+            event(sink, &mut rows, now, EventKind::StrategySwitch, name)?;
+            strategy = g;
+        }
+        rows.push(now, &values);
+        samples += 1;
+        if rows.is_full() {
+            if let Some(b) = rows.take() {
+                sink.state(&b)?;
+            }
+        }
+        if let Some((time, why)) = report.fell {
+            event(sink, &mut rows, time, EventKind::Fallen, why.to_string())?;
+            break;
+        }
+    }
+    if let Some(b) = rows.take() {
+        sink.state(&b)?;
+    }
+    Ok(samples)
+}
+
+fn strategy_name(engine: &EngineUnit) -> String {
+    engine
+        .variables()
+        .iter()
+        .find(|v| v.name == "strategy" && v.var_type() == VarType::String)
+        .and_then(|v| engine.get_string(v.vr).ok())
+        .unwrap_or("")
+        .to_string()
+}
