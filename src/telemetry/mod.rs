@@ -41,9 +41,9 @@ pub mod scene;
 pub mod session;
 pub mod signals;
 #[cfg(feature = "telemetry")]
-pub mod walking_run;
-#[cfg(feature = "telemetry")]
 pub mod sink;
+#[cfg(feature = "telemetry")]
+pub mod walking_run;
 
 use std::path::PathBuf;
 

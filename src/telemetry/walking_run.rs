@@ -65,7 +65,10 @@ pub fn record_walking_push(
             .map(|v| v.vr)
             .ok_or_else(|| engine_error(format!("no Real variable `{name}`")))
     };
-    let (fx, fy) = (real("push.fx", Causality::Input)?, real("push.fy", Causality::Input)?);
+    let (fx, fy) = (
+        real("push.fx", Causality::Input)?,
+        real("push.fy", Causality::Input)?,
+    );
     let outputs: Vec<(u32, Signal)> = engine
         .variables()
         .iter()

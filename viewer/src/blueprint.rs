@@ -83,7 +83,7 @@ impl UnitView {
             Vertical::new(plots).into()
         };
         Horizontal::new([Vertical::new(left).with_row_shares(shares).into(), plots])
-        .with_column_shares([1.2, 1.0])
+            .with_column_shares([1.2, 1.0])
             .with_name(name)
             .into()
     }

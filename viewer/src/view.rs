@@ -240,11 +240,25 @@ impl Viewer {
     }
 }
 
-/// Raises `stop` when the viewer process ends (the window closed), so a live session ends too.
-pub fn stop_when_closed(mut child: Child, stop: Arc<AtomicBool>) -> JoinHandle<()> {
-    std::thread::spawn(move || {
-        let _ = child.wait();
-        stop.store(true, Ordering::SeqCst);
+/// Watches the viewer started by [`Viewer::spawn`]: raises `stop` when it ends (its window
+/// closed), and ends it when `stop` is raised first (Ctrl-C, SIGTERM, the command finishing), so
+/// the viewer never outlives the command that started it. Join the handle to wait for both.
+pub fn watch(mut child: Child, stop: Arc<AtomicBool>) -> JoinHandle<()> {
+    std::thread::spawn(move || loop {
+        match child.try_wait() {
+            Ok(None) => {}
+            Ok(Some(_)) | Err(_) => {
+                stop.store(true, Ordering::SeqCst);
+                return;
+            }
+        }
+        if stop.load(Ordering::SeqCst) {
+            // Ours to end: this process started it, and `Child` holds its PID.
+            let _ = child.kill();
+            let _ = child.wait();
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(100));
     })
 }
 

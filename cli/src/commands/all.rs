@@ -50,12 +50,8 @@ fn record_walking_push(dir: &Path) -> CliResult {
     let recordings = OutputArgs::fresh_files(dir, "push_recovery")?;
     let mut sinks = recordings.sinks("walking")?;
     let push = WalkingPush::default();
-    let recorded = ipm::telemetry::walking_run::record_walking_push(
-        &mut sinks,
-        "walking",
-        "engine",
-        &push,
-    );
+    let recorded =
+        ipm::telemetry::walking_run::record_walking_push(&mut sinks, "walking", "engine", &push);
     let files = sinks.finish_all();
     let samples = recorded?;
     for f in files? {

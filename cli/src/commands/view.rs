@@ -1,6 +1,7 @@
 //! `ipm view`: a recording or the live stream in the Rerun viewer (native window or web).
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -8,7 +9,7 @@ use clap::Args;
 
 use ipm::telemetry::recorder::{Recorder, RecorderConfig};
 use ipm::telemetry::sink::Sinks;
-use ipm_viewer::view::{stop_when_closed, Source, ViewOptions, Viewer};
+use ipm_viewer::view::{watch, Source, ViewOptions, Viewer};
 use ipm_viewer::RrdSink;
 
 use crate::outputs::{stop_flag, ZenohArgs};
@@ -54,31 +55,40 @@ pub fn run(args: &ViewArgs) -> CliResult {
         (Some(file), _) => Source::File(file.clone()),
         (None, _) => Source::Live,
     };
+    // Ctrl-C, SIGTERM or SIGHUP end the viewer we started too: it never outlives the command.
+    let stop = stop_flag()?;
     let mut child = viewer.spawn(&source, &options)?;
     if args.web {
         println!("view: {}", options.web_url());
     }
     let Some(key_expr) = &args.live else {
-        let status = child.wait()?;
-        return match status.code() {
-            Some(0) | None => Ok(()),
-            Some(c) => Err(format!("the Rerun viewer ended with status {c}").into()),
-        };
+        let watcher = watch(child, stop);
+        return watcher
+            .join()
+            .map_err(|_| "watching the Rerun viewer failed".into());
     };
     // Live: our recorder with the viewer as its one sink, until Ctrl-C or the viewer closes.
-    let stop = stop_flag()?;
-    let url = options.grpc_url();
-    viewer.wait_until_listening(&mut child, &options, Duration::from_secs(30))?;
-    let sink = RrdSink::connect(&url, key_expr)?;
+    let listening = viewer.wait_until_listening(&mut child, &options, Duration::from_secs(30));
+    // Closing the viewer window ends the session too; the session's end (or a failure to
+    // start it) closes the viewer.
+    let watcher = watch(child, Arc::clone(&stop));
+    let ran = listening
+        .map_err(|e| e.into())
+        .and_then(|()| live(args, key_expr, &options.grpc_url(), &stop));
+    stop.store(true, Ordering::SeqCst);
+    let _ = watcher.join();
+    ran
+}
+
+/// Forwards the Zenoh stream under `key_expr` to the viewer at `url` until `stop` is raised.
+fn live(args: &ViewArgs, key_expr: &str, url: &str, stop: &AtomicBool) -> CliResult {
     let mut sinks = Sinks::new();
-    sinks.push(Box::new(sink));
+    sinks.push(Box::new(RrdSink::connect(url, key_expr)?));
     let mut cfg = RecorderConfig::new(key_expr);
     cfg.zenoh = args.zenoh.options();
     let rec = Recorder::start(&cfg, sinks)?;
     eprintln!("view: showing `{key_expr}` live in the viewer at {url} (Ctrl-C to stop)");
-    // Closing the viewer window ends the session too.
-    let _watch = stop_when_closed(child, Arc::clone(&stop));
-    let (stats, _) = rec.run(&stop, None)?;
+    let (stats, _) = rec.run(stop, None)?;
     println!(
         "view: {} samples, {} events shown; skipped {} malformed and {} foreign messages",
         stats.samples, stats.events, stats.malformed, stats.foreign
