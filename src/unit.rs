@@ -1,10 +1,13 @@
 //! Variable tables and simulation units: every unit (one per balance model, and the walking
 //! engine) declared once as data, behind one [`Unit`] trait.
 //!
-//! A [`Variable`] carries name, value reference, causality, variability, initial, type and start,
-//! unit, description and range, plus a binding `B` that says what it reads or writes inside its
-//! unit ([`Binding`] for the balance models, [`crate::engine::unit::EngineBinding`] for the
-//! engine). The FMUs' modelDescription.xml, their value-reference dispatch, telemetry signal
+//! Each unit kind declares its variables once, as a const table of rows that say how each value
+//! is read and written ([`MODEL_ROWS`] for the balance models, [`crate::engine::unit::ENGINE_ROWS`]
+//! for the engine, both in the style of [`crate::params::PARAMS`]). Expanded for one unit, with
+//! the rows generated from other tables, they become [`Variable`]s: name, value reference,
+//! causality, variability, initial, type and start, unit, description and range, plus a binding
+//! `B` that says which declared row the variable comes from ([`Binding`],
+//! [`crate::engine::unit::EngineBinding`]). The FMUs' modelDescription.xml, their value-reference dispatch, telemetry signal
 //! names and the docs all derive from these tables. The vocabulary (causality, variability,
 //! initial) is FMI 2.0's, but nothing here calls or knows the FMI C API.
 
@@ -16,8 +19,8 @@ pub mod telemetry;
 
 pub use error::UnitError;
 pub use model::{
-    default_strategy, default_xd0, model_variables, parse_control, Binding, InputField, ModelUnit,
-    OutputField,
+    default_strategy, default_strategy_text, default_xd0, model_variables, parse_control, Binding,
+    ModelRow, ModelUnit, ModelValue, Observed, MODEL_ROWS,
 };
 pub use telemetry::{telemetry_variables, TelemetryField, TelemetrySettings};
 
@@ -56,6 +59,18 @@ pub enum Initial {
     Calculated,
     /// No `initial` attribute (inputs).
     Unset,
+}
+
+impl Initial {
+    /// The `initial` of every row of `causality` here: parameters are exact, outputs
+    /// calculated, inputs have none.
+    pub fn of(causality: Causality) -> Initial {
+        match causality {
+            Causality::Parameter => Initial::Exact,
+            Causality::Input => Initial::Unset,
+            Causality::Output => Initial::Calculated,
+        }
+    }
 }
 
 /// A variable's type and start value. Calculated outputs have none (`None`): FMI 2.0 forbids a
@@ -150,6 +165,13 @@ impl<B> Variable<B> {
     pub fn is(&self, t: VarType, vr: u32) -> bool {
         self.vr == vr && self.var_type() == t
     }
+}
+
+/// The value reference of the variable of type `t` named `name` in a table.
+pub fn vr_named<B>(vars: &[Variable<B>], t: VarType, name: &str) -> Option<u32> {
+    vars.iter()
+        .find(|v| v.name == name && v.var_type() == t)
+        .map(|v| v.vr)
 }
 
 /// The variable of type `t` with reference `vr` in a table.

@@ -16,10 +16,7 @@ use fmi::fmi2::Fmi2Error;
 use fmi::traits::FmiStatus;
 use ipm::engine::unit::EngineUnit;
 use ipm::models::ModelKind;
-use ipm::unit::{
-    model_variables, Binding, Causality, InputField, ModelUnit, Start, Unit, UnitKind, VarType,
-    Variable,
-};
+use ipm::unit::{model_variables, Causality, ModelUnit, Start, Unit, UnitKind, VarType, Variable};
 
 fn fmu_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
@@ -91,10 +88,10 @@ fn walking_fmu(inst: &mut InstanceCS) {
     Common::set_boolean(inst, &[engine_vr("command.start")], &[1]).expect("start");
 }
 
-fn real_vr(kind: ModelKind, binding: Binding) -> u32 {
+fn real_vr(kind: ModelKind, name: &str) -> u32 {
     let vars: Vec<Variable> = model_variables(kind);
     vars.iter()
-        .find(|v| v.binding == binding && matches!(v.start, Start::Real(_)))
+        .find(|v| v.name == name && matches!(v.start, Start::Real(_)))
         .map(|v| v.vr)
         .expect("variable in table")
 }
@@ -203,9 +200,9 @@ fn external_inputs_feed_through_at_the_same_instant() {
     )
     .expect("strategy");
     start(&mut inst, 5.0);
-    let cop = real_vr(kind, Binding::In(InputField::Cop));
-    let tau = real_vr(kind, Binding::In(InputField::TauW));
-    let zmp = real_vr(kind, Binding::Out(ipm::unit::OutputField::Zmp));
+    let cop = real_vr(kind, "input.cop");
+    let tau = real_vr(kind, "input.tau_w");
+    let zmp = real_vr(kind, "zmp");
     let mut core = ModelUnit::new(kind);
     core.strategy = "external".into();
     core.initialize(0.0).expect("core initialise");
@@ -241,7 +238,7 @@ fn external_inputs_feed_through_at_the_same_instant() {
 fn two_instances_of_one_fmu_in_one_process_are_independent() {
     let kind = ModelKind::Lipm;
     let imp = import(kind);
-    let xd0 = real_vr(kind, Binding::Xd0);
+    let xd0 = real_vr(kind, "init.xd0");
     let mut a = imp.instantiate_cs("a", false, false).expect("a");
     let mut b = imp.instantiate_cs("b", false, false).expect("b");
     Common::set_real(&mut b, &[xd0], &[-0.1]).expect("b xd0");
@@ -274,7 +271,7 @@ fn eight_threads_each_step_their_own_instances() {
             scope.spawn(move || {
                 let kind = ModelKind::ALL[thread % ModelKind::ALL.len()];
                 let imp = import(kind);
-                let xd0 = real_vr(kind, Binding::Xd0);
+                let xd0 = real_vr(kind, "init.xd0");
                 for round in 0..2 {
                     let v = 0.02 * (thread + round) as f64;
                     let mut inst = imp
@@ -376,7 +373,7 @@ fn reset_restores_the_post_instantiate_state() {
         .expect("instantiate");
     let fresh = inst.get_fmu_state().expect("state after instantiate");
     let fresh_bytes = inst.serialize_fmu_state(&fresh).expect("serialize");
-    let xd0 = real_vr(kind, Binding::Xd0);
+    let xd0 = real_vr(kind, "init.xd0");
     Common::set_real(&mut inst, &[xd0], &[0.05]).expect("xd0");
     Common::set_boolean(&mut inst, &[0], &[1]).expect("stop_on_fall");
     start(&mut inst, 3.0);
@@ -403,9 +400,9 @@ fn a_fall_with_stop_on_fall_ends_with_discard_and_terminated() {
     let mut inst = imp
         .instantiate_cs("fall", false, false)
         .expect("instantiate");
-    let push = real_vr(kind, Binding::In(InputField::Push));
+    let push = real_vr(kind, "input.push");
     Common::set_boolean(&mut inst, &[0], &[1]).expect("stop_on_fall");
-    Common::set_real(&mut inst, &[real_vr(kind, Binding::Xd0)], &[0.0]).expect("xd0");
+    Common::set_real(&mut inst, &[real_vr(kind, "init.xd0")], &[0.0]).expect("xd0");
     start(&mut inst, 5.0);
     Common::set_real(&mut inst, &[push], &[30.0]).expect("push");
     let mut t = 0.0;

@@ -784,21 +784,17 @@ impl Instance {
         self.snapshots.len()
     }
 
-    /// The value reference of the model unit's Real variable bound to `binding`.
+    /// The value reference of the model unit's Real variable `name`.
     #[cfg(test)]
-    pub fn real_vr(&self, binding: ipm::unit::Binding) -> Option<u32> {
-        self.model_vr(binding, VarType::Real)
+    pub fn real_vr(&self, name: &str) -> Option<u32> {
+        self.model_vr(name, VarType::Real)
     }
 
-    /// The value reference of the model unit's variable of type `t` bound to `binding`.
+    /// The value reference of the model unit's variable of type `t` named `name`.
     #[cfg(test)]
-    pub fn model_vr(&self, binding: ipm::unit::Binding, t: VarType) -> Option<u32> {
+    pub fn model_vr(&self, name: &str, t: VarType) -> Option<u32> {
         match &self.run.unit {
-            AnyUnit::Model(u) => u
-                .variables()
-                .iter()
-                .find(|v| v.binding == binding && v.var_type() == t)
-                .map(|v| v.vr),
+            AnyUnit::Model(u) => ipm::unit::vr_named(u.variables(), t, name),
             AnyUnit::Engine(_) => None,
         }
     }
@@ -812,7 +808,6 @@ fn unknown_state(handle: usize) -> Failure {
 pub(crate) mod tests {
     use super::*;
     use ipm::models::ModelKind;
-    use ipm::unit::{Binding, OutputField};
 
     /// A co-simulation instance of `kind` named `name`, without logger (tests only).
     pub(crate) fn instance(kind: UnitKind, name: &str) -> Box<Instance> {
@@ -883,7 +878,7 @@ pub(crate) mod tests {
     fn fall_with_stop_on_fall_discards_at_the_fall_instant() {
         let mut i = lipm();
         i.set_boolean(&[0], &[7]).ok();
-        let xd0 = i.real_vr(Binding::Xd0).unwrap_or(0);
+        let xd0 = i.real_vr("init.xd0").unwrap_or(0);
         assert_eq!(i.set_real(&[xd0], &[0.4]), Ok(Status::Ok));
         i.enter_initialization_mode().ok();
         i.exit_initialization_mode().ok();
@@ -898,19 +893,17 @@ pub(crate) mod tests {
     fn fall_inside_a_step_reports_its_time() {
         let mut i = lipm();
         i.set_boolean(&[0], &[1]).ok();
-        let xd0 = i.real_vr(Binding::Xd0).unwrap_or(0);
+        let xd0 = i.real_vr("init.xd0").unwrap_or(0);
         i.set_real(&[xd0], &[0.0]).ok();
         // A steady 30 N push needs a CoP beyond the foot: the robot stands, then falls.
-        let push = i
-            .real_vr(Binding::In(ipm::unit::InputField::Push))
-            .unwrap_or(0);
+        let push = i.real_vr("input.push").unwrap_or(0);
         assert_eq!(i.set_real(&[push], &[30.0]), Ok(Status::Ok));
         i.enter_initialization_mode().ok();
         i.exit_initialization_mode().ok();
         assert_eq!(i.do_step(0.0, 1.0), Ok(Status::Discard));
         let t = i.last_successful_time();
         assert!(t > 0.0 && t < 1.0, "{t}");
-        let fallen = i.model_vr(Binding::Out(OutputField::Fallen), VarType::Boolean);
+        let fallen = i.model_vr("fallen", VarType::Boolean);
         let mut out = [0];
         i.get_boolean(&[fallen.unwrap_or(0)], &mut out).ok();
         assert_eq!(out, [1]);

@@ -2,100 +2,59 @@
 //! from the sample, and the events a sample sequence implies (push start/end, recovered,
 //! fallen).
 
-use std::collections::HashMap;
-use std::sync::OnceLock;
-
 use crate::models::ModelKind;
 use crate::run::Sample;
-use crate::unit::{model_variables, Binding, InputField, OutputField};
+use crate::unit::{model_variables, Binding, Observed, MODEL_ROWS};
 
 use super::format::{EventKind, Signal};
 
-fn flag(b: bool) -> f64 {
-    if b {
-        1.0
-    } else {
-        0.0
+/// Every streamed row of [`MODEL_ROWS`] (see [`crate::unit::ModelRow::signal`]) has a slot, in
+/// table order; the last slot is NaN (for signals a sample does not carry).
+pub const SAMPLE_SLOTS: usize = {
+    let mut n = 1;
+    let mut i = 0;
+    while i < MODEL_ROWS.len() {
+        if MODEL_ROWS[i].is_signal() {
+            n += 1;
+        }
+        i += 1;
     }
-}
+    n
+};
 
-/// Every value a run-loop sample carries, in one array (straight-line code, no calls): the
-/// publisher copies the ones its signals name by [`sample_slot`].
+/// Every value a run-loop sample carries, one per slot, each read by its row's own accessor
+/// (the one the FMU reads outputs with): the publisher copies the ones its signals name by
+/// [`sample_slot`]. No allocation, a handful of calls per sample.
 pub fn sample_values(s: &Sample) -> [f64; SAMPLE_SLOTS] {
-    [
-        s.outputs.x,
-        s.outputs.xd,
-        s.outputs.z,
-        s.outputs.zd,
-        s.outputs.zmp,
-        s.outputs.cp,
-        s.outputs.cmp,
-        s.outputs.theta_w,
-        s.outputs.theta_w_dot,
-        s.input.cop,
-        s.input.tau_w,
-        s.input.zdd,
-        flag(s.at_rest),
-        flag(s.fallen),
-        s.input.push,
-        f64::NAN,
-    ]
-}
-
-/// Length of [`sample_values`]; its last slot is NaN (for signals a sample does not carry).
-pub const SAMPLE_SLOTS: usize = 16;
-
-/// Slot in [`sample_values`] of what a table row is bound to, if a sample carries it.
-fn binding_slot(binding: Binding) -> Option<usize> {
-    match binding {
-        Binding::Out(f) => Some(match f {
-            OutputField::X => 0,
-            OutputField::Xd => 1,
-            OutputField::Z => 2,
-            OutputField::Zd => 3,
-            OutputField::Zmp => 4,
-            OutputField::Cp => 5,
-            OutputField::Cmp => 6,
-            OutputField::ThetaW => 7,
-            OutputField::ThetaWDot => 8,
-            OutputField::AppliedCop => 9,
-            OutputField::AppliedTau => 10,
-            OutputField::AppliedZdd => 11,
-            OutputField::Recovered => 12,
-            OutputField::Fallen => 13,
-        }),
-        Binding::In(InputField::Push) => Some(14),
-        _ => None,
+    let o = Observed::of_sample(s);
+    let mut all = [f64::NAN; SAMPLE_SLOTS];
+    for (slot, value) in all
+        .iter_mut()
+        .zip(MODEL_ROWS.iter().filter_map(|row| row.signal(&o)))
+    {
+        *slot = value;
     }
+    all
 }
 
 /// Slot in [`sample_values`] of a signal name of a model's variable table (the NaN slot for
-/// any other name). The name-to-slot map is built once from every registered table (the first
-/// table naming a variable decides), not per call: every recorded unit asks for each signal.
+/// any other name).
 pub fn sample_slot(name: &str) -> usize {
-    static SLOTS: OnceLock<HashMap<String, Option<usize>>> = OnceLock::new();
-    let slots = SLOTS.get_or_init(|| {
-        let mut map = HashMap::new();
-        for v in ModelKind::ALL.into_iter().flat_map(model_variables) {
-            map.entry(v.name).or_insert(binding_slot(v.binding));
-        }
-        map
-    });
-    slots
-        .get(name)
-        .copied()
-        .flatten()
+    MODEL_ROWS
+        .iter()
+        .filter(|row| row.is_signal())
+        .position(|row| row.name == name)
         .unwrap_or(SAMPLE_SLOTS - 1)
 }
 
-/// The signals a model's unit streams: every output of its variable table (`com.x`, ...,
-/// `applied.*`, `recovered`, `fallen`) plus the push force `input.push`; their values come from
+/// The signals a model's unit streams: every streamed row of its variable table (`com.x`, ...,
+/// `applied.*`, `recovered`, `fallen`, the push force `input.push`); their values come from
 /// [`sample_values`] by [`sample_slot`]. State variables are left out: the outputs already
 /// carry the physics, and a sample has no raw state.
 pub fn model_signals(kind: ModelKind) -> Vec<Signal> {
     model_variables(kind)
         .into_iter()
-        .filter(|v| matches!(v.binding, Binding::Out(_) | Binding::In(InputField::Push)))
+        .filter(|v| matches!(v.binding, Binding::Row(r) if MODEL_ROWS[r].is_signal()))
         .map(|v| Signal::new(v.name, v.unit))
         .collect()
 }

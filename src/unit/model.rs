@@ -1,5 +1,5 @@
-//! The balance-model units: the variable table of each of the six models ([`model_variables`])
-//! and [`ModelUnit`], which reads and writes a running [`Simulator`] through it.
+//! The balance-model unit, [`ModelUnit`], which reads and writes a running [`Simulator`]
+//! through its variable table ([`MODEL_ROWS`], declared in `table`).
 //!
 //! Frames: the model's own state is relative to its pivot, the stance ankle. The `input.anchor`
 //! input places that pivot in a world frame (0 by default, so the world and ankle frames agree);
@@ -9,87 +9,24 @@
 
 use std::sync::Arc;
 
-use super::telemetry::{telemetry_variables, TelemetryField};
+mod table;
+
+use super::telemetry::TelemetryField;
 use super::{
-    check_settable, lookup, Causality, Initial, RowBinding, Start, StepEnd, StepReport, Unit,
-    UnitError, UnitKind, VarType, Variability, Variable,
+    check_settable, lookup, Causality, RowBinding, StepEnd, StepReport, Unit, UnitError, UnitKind,
+    VarType, Variable,
 };
-use crate::model::{BalanceModel, Input, State};
+use crate::model::{BalanceModel, Input, State, StateVar};
 use crate::models::ModelKind;
 use crate::params::{Params, PARAMS};
 use crate::run::{Control, FallReason, InputError, Outcome, Simulator};
 use crate::strategy::StrategySet;
-
-/// What a variable is bound to in the unit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Binding {
-    /// A row of [`PARAMS`].
-    Param(usize),
-    /// Initial COM position.
-    X0,
-    /// Initial COM velocity.
-    Xd0,
-    /// The strategy string (`none`, `ankle`, `ankle+hip`, ..., or `external`).
-    Strategy,
-    /// Whether a fall ends the run.
-    StopOnFall,
-    /// An input field.
-    In(InputField),
-    /// An output signal.
-    Out(OutputField),
-    /// A model state (index into the state vector).
-    State(usize),
-    /// A `telemetry.*` parameter: its value is held by the FMU instance, not by the unit.
-    Telemetry(TelemetryField),
-}
-
-/// The model inputs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum InputField {
-    /// CoP in m.
-    Cop,
-    /// Flywheel torque in N m.
-    TauW,
-    /// Vertical COM acceleration in m/s^2.
-    Zdd,
-    /// Horizontal push force in N.
-    Push,
-    /// World position of the pivot (stance ankle) in m.
-    Anchor,
-}
-
-/// The model outputs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum OutputField {
-    /// COM x.
-    X,
-    /// COM xdot.
-    Xd,
-    /// COM z.
-    Z,
-    /// COM zdot.
-    Zd,
-    /// ZMP.
-    Zmp,
-    /// Capture point.
-    Cp,
-    /// CMP.
-    Cmp,
-    /// Flywheel angle.
-    ThetaW,
-    /// Flywheel rate.
-    ThetaWDot,
-    /// Applied CoP.
-    AppliedCop,
-    /// Applied flywheel torque.
-    AppliedTau,
-    /// Applied vertical acceleration.
-    AppliedZdd,
-    /// At rest (recovery criterion holds now).
-    Recovered,
-    /// Fallen (latched).
-    Fallen,
-}
+use table::variables_of;
+pub use table::{
+    default_strategy_text, model_variables, Binding, ModelRow, ModelValue, Observed, MODEL_ROWS,
+};
+#[cfg(test)]
+use table::{VR_INPUTS, VR_OUTPUTS, VR_STATES};
 
 /// The default strategy of a model's unit: every actuator it has.
 pub fn default_strategy(kind: ModelKind) -> StrategySet {
@@ -112,354 +49,6 @@ pub fn default_xd0(kind: ModelKind) -> f64 {
     } else {
         0.15
     }
-}
-
-/// First value reference of the inputs (parameters take 0..PARAMS.len()+2).
-const VR_INPUTS: u32 = 100;
-/// First value reference of the outputs.
-const VR_OUTPUTS: u32 = 200;
-/// First value reference of the state outputs.
-const VR_STATES: u32 = 300;
-
-/// One output row of the table: name, field, unit, description, direct inputs, present.
-type OutputRow = (
-    &'static str,
-    OutputField,
-    &'static str,
-    &'static str,
-    Vec<u32>,
-    bool,
-);
-
-/// The variable table of a balance-model unit. Value references: parameters 0.., initial
-/// conditions after them, inputs 100.., outputs 200.., states 300..; Boolean and String
-/// variables have their own (type-scoped) references starting at 0.
-pub fn model_variables(kind: ModelKind) -> Vec<Variable> {
-    let caps = kind.capabilities();
-    let defaults = Params::default();
-    let mut v = Vec::new();
-    for (i, spec) in PARAMS.iter().enumerate() {
-        v.push(Variable {
-            name: spec.name.to_string(),
-            vr: i as u32,
-            causality: Causality::Parameter,
-            variability: Variability::Fixed,
-            initial: Initial::Exact,
-            start: Start::Real(Some(spec.get(&defaults))),
-            unit: spec.unit,
-            description: spec.description.to_string(),
-            min: Some(spec.min),
-            max: Some(spec.max),
-            nominal: (spec.default > 0.0).then_some(spec.default),
-            binding: Binding::Param(i),
-            depends_on: Vec::new(),
-        });
-    }
-    let n = PARAMS.len() as u32;
-    let init = |name: &str, vr, start, unit, description: &str, binding| Variable {
-        name: name.to_string(),
-        vr,
-        causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        initial: Initial::Exact,
-        start: Start::Real(Some(start)),
-        unit,
-        description: description.to_string(),
-        min: Some(-0.5),
-        max: Some(0.5),
-        nominal: None,
-        binding,
-        depends_on: Vec::new(),
-    };
-    v.push(init(
-        "init.x0",
-        n,
-        0.0,
-        "m",
-        "initial COM position, stance-ankle frame",
-        Binding::X0,
-    ));
-    v.push(init(
-        "init.xd0",
-        n + 1,
-        default_xd0(kind),
-        "m/s",
-        "initial COM velocity (a push already applied)",
-        Binding::Xd0,
-    ));
-    v.push(Variable {
-        name: "strategy".into(),
-        vr: 0,
-        causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        initial: Initial::Exact,
-        start: Start::String(Some(match default_strategy(kind) {
-            s if s.hip && s.height => "ankle+hip+height",
-            s if s.hip => "ankle+hip",
-            _ => "ankle",
-        })),
-        unit: "",
-        description: "built-in recovery controller: none, ankle, hip, height or a + combination the model supports; external: the inputs drive the model".into(),
-        min: None,
-        max: None,
-        nominal: None,
-        binding: Binding::Strategy,
-        depends_on: Vec::new(),
-    });
-    v.push(Variable {
-        name: "stop_on_fall".into(),
-        vr: 0,
-        causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        initial: Initial::Exact,
-        start: Start::Boolean(Some(false)),
-        unit: "",
-        description: "true: a fall ends the simulation (doStep returns fmi2Discard, terminated)"
-            .into(),
-        min: None,
-        max: None,
-        nominal: None,
-        binding: Binding::StopOnFall,
-        depends_on: Vec::new(),
-    });
-    let inputs: [(&str, InputField, &str, &str, bool); 5] = [
-        (
-            "input.cop",
-            InputField::Cop,
-            "m",
-            "CoP, world frame (strategy external), saturated to the foot around input.anchor",
-            true,
-        ),
-        (
-            "input.tau_w",
-            InputField::TauW,
-            "N.m",
-            "flywheel/hip torque (strategy external), saturated to +-tau_max",
-            caps.flywheel,
-        ),
-        (
-            "input.zdd",
-            InputField::Zdd,
-            "m/s2",
-            "vertical COM acceleration (strategy external), saturated to +-zdd_max",
-            caps.height,
-        ),
-        (
-            "input.push",
-            InputField::Push,
-            "N",
-            "external horizontal push on the COM, forward positive (every strategy)",
-            true,
-        ),
-        (
-            "input.anchor",
-            InputField::Anchor,
-            "m",
-            "world position of the pivot (stance ankle); a change re-expresses the state about it, COM position and velocity kept",
-            true,
-        ),
-    ];
-    let mut input_vrs = Vec::new();
-    for (i, (name, field, unit, description, used)) in inputs.into_iter().enumerate() {
-        if !used {
-            continue;
-        }
-        let vr = VR_INPUTS + i as u32;
-        input_vrs.push((field, vr));
-        v.push(Variable {
-            name: name.into(),
-            vr,
-            causality: Causality::Input,
-            variability: Variability::Continuous,
-            initial: Initial::Unset,
-            start: Start::Real(Some(0.0)),
-            unit,
-            description: description.into(),
-            min: None,
-            max: None,
-            nominal: None,
-            binding: Binding::In(field),
-            depends_on: Vec::new(),
-        });
-    }
-    let vr_of = |f: InputField| input_vrs.iter().find(|(g, _)| *g == f).map(|(_, vr)| *vr);
-    // Direct feedthrough only in external mode; declared so masters can order their calls.
-    let through = |fields: &[InputField]| {
-        fields
-            .iter()
-            .filter_map(|f| vr_of(*f))
-            .collect::<Vec<u32>>()
-    };
-    let cop_tau = through(&[
-        InputField::Cop,
-        InputField::TauW,
-        InputField::Zdd,
-        InputField::Anchor,
-    ]);
-    // The CoP is saturated to the foot around the anchor, so where it lands depends on both.
-    let cop_anchor = through(&[InputField::Cop, InputField::Anchor]);
-    let outputs: Vec<OutputRow> = vec![
-        (
-            "com.x",
-            OutputField::X,
-            "m",
-            "horizontal position of the whole robot's COM, world frame",
-            vec![],
-            true,
-        ),
-        (
-            "com.xd",
-            OutputField::Xd,
-            "m/s",
-            "COM horizontal velocity",
-            vec![],
-            true,
-        ),
-        ("com.z", OutputField::Z, "m", "COM height", vec![], true),
-        (
-            "com.zd",
-            OutputField::Zd,
-            "m/s",
-            "COM vertical velocity",
-            vec![],
-            true,
-        ),
-        (
-            "zmp",
-            OutputField::Zmp,
-            "m",
-            "ZMP (equal to the CoP applied), world frame",
-            cop_anchor.clone(),
-            true,
-        ),
-        (
-            "cp",
-            OutputField::Cp,
-            "m",
-            "capture point (DCM) x + xdot/omega, world frame",
-            vec![],
-            true,
-        ),
-        (
-            "cmp",
-            OutputField::Cmp,
-            "m",
-            "centroidal moment pivot p + tau_w/(m g), world frame",
-            cop_tau.clone(),
-            true,
-        ),
-        (
-            "flywheel.theta",
-            OutputField::ThetaW,
-            "rad",
-            "flywheel angle",
-            vec![],
-            caps.flywheel,
-        ),
-        (
-            "flywheel.theta_d",
-            OutputField::ThetaWDot,
-            "rad/s",
-            "flywheel rate",
-            vec![],
-            caps.flywheel,
-        ),
-        (
-            "applied.cop",
-            OutputField::AppliedCop,
-            "m",
-            "CoP applied (controller or saturated input), world frame",
-            cop_anchor,
-            true,
-        ),
-        (
-            "applied.tau_w",
-            OutputField::AppliedTau,
-            "N.m",
-            "flywheel torque applied",
-            through(&[InputField::TauW]),
-            caps.flywheel,
-        ),
-        (
-            "applied.zdd",
-            OutputField::AppliedZdd,
-            "m/s2",
-            "vertical acceleration applied",
-            through(&[InputField::Zdd]),
-            caps.height,
-        ),
-    ];
-    for (i, (name, field, unit, description, deps, used)) in outputs.into_iter().enumerate() {
-        if !used {
-            continue;
-        }
-        v.push(Variable {
-            name: name.into(),
-            vr: VR_OUTPUTS + i as u32,
-            causality: Causality::Output,
-            variability: Variability::Continuous,
-            initial: Initial::Calculated,
-            start: Start::Real(None),
-            unit,
-            description: description.into(),
-            min: None,
-            max: None,
-            nominal: None,
-            binding: Binding::Out(field),
-            depends_on: deps,
-        });
-    }
-    for (i, (name, field, description)) in [
-        (
-            "recovered",
-            OutputField::Recovered,
-            "the robot is in static balance now (see the recovery criterion)",
-        ),
-        (
-            "fallen",
-            OutputField::Fallen,
-            "the robot has fallen (latched)",
-        ),
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        v.push(Variable {
-            name: name.into(),
-            vr: 1 + i as u32,
-            causality: Causality::Output,
-            variability: Variability::Discrete,
-            initial: Initial::Calculated,
-            start: Start::Boolean(None),
-            unit: "",
-            description: description.into(),
-            min: None,
-            max: None,
-            nominal: None,
-            binding: Binding::Out(field),
-            depends_on: Vec::new(),
-        });
-    }
-    let model = crate::models::Model::new(kind, &defaults).expect("default parameters are valid");
-    for (i, s) in model.states().iter().enumerate() {
-        v.push(Variable {
-            name: format!("state.{}", s.name),
-            vr: VR_STATES + i as u32,
-            causality: Causality::Output,
-            variability: Variability::Continuous,
-            initial: Initial::Calculated,
-            start: Start::Real(None),
-            unit: s.unit,
-            description: s.description.to_string(),
-            min: None,
-            max: None,
-            nominal: None,
-            binding: Binding::State(i),
-            depends_on: Vec::new(),
-        });
-    }
-    v.extend(telemetry_variables(Binding::Telemetry));
-    v
 }
 
 /// A balance-model unit: configuration plus, after initialisation, the running simulator.
@@ -542,48 +131,37 @@ pub fn parse_control(kind: ModelKind, text: &str) -> Result<Control, UnitError> 
     Ok(Control::Strategy(set))
 }
 
-/// `a + x`, except that a zero anchor leaves `x` exactly as it is (`0.0 + -0.0` is `+0.0`), so
-/// a unit that never moves its anchor reports the model's own numbers bit for bit.
-fn shift(anchor: f64, x: f64) -> f64 {
-    if anchor == 0.0 {
-        x
-    } else {
-        anchor + x
-    }
-}
-
 impl ModelUnit {
     /// A unit with every start value of its table.
     pub fn new(kind: ModelKind) -> Self {
-        let variables: Arc<[Variable]> = model_variables(kind).into();
-        let real_start = |b: Binding| {
-            variables
-                .iter()
-                .find_map(|v| match (&v.start, v.binding == b) {
-                    (Start::Real(Some(x)), true) => Some(*x),
-                    _ => None,
-                })
-        };
-        let strategy = variables
-            .iter()
-            .find_map(|v| match (&v.binding, &v.start) {
-                (Binding::Strategy, Start::String(Some(s))) => Some(s.to_string()),
-                _ => None,
-            })
-            .unwrap_or_else(|| "ankle".into());
+        let mut unit = Self::without_table(kind);
+        unit.variables = variables_of(&unit).into();
+        unit
+    }
+
+    /// A unit holding the start values, with an empty variable table: what the table's start
+    /// values are read from.
+    fn without_table(kind: ModelKind) -> Self {
         Self {
             kind,
             params: Params::default(),
-            x0: real_start(Binding::X0).unwrap_or(0.0),
-            xd0: real_start(Binding::Xd0).unwrap_or_else(|| default_xd0(kind)),
-            strategy,
+            x0: 0.0,
+            xd0: default_xd0(kind),
+            strategy: default_strategy_text(kind).to_string(),
             stop_on_fall: false,
             input: Input::default(),
             anchor: 0.0,
             sim: None,
             moved_from: None,
-            variables,
+            variables: Arc::from([]),
         }
+    }
+
+    /// The state variables of the unit's model.
+    fn model_states(&self) -> &'static [StateVar] {
+        let model = crate::models::Model::new(self.kind, &self.params)
+            .expect("default parameters are valid");
+        model.states()
     }
 
     /// The unit's variable table.
@@ -629,68 +207,37 @@ impl ModelUnit {
         Ok(())
     }
 
-    /// The applied input and the outputs now (zero before initialisation), ankle frame.
-    fn now(&self) -> (Input, crate::model::Outputs) {
-        match &self.sim {
-            Some(s) => {
-                let applied = s.input_now();
-                (applied, s.model.outputs(&s.state, &applied))
-            }
-            None => Default::default(),
-        }
+    /// What the outputs read now: the applied input, outputs and flags of the simulation
+    /// (zero and false before initialisation) and the anchor.
+    fn observe(&self) -> Observed {
+        let mut o = self
+            .sim
+            .as_ref()
+            .map_or_else(Observed::default, |s| Observed::of_sample(&s.sample()));
+        o.anchor = self.anchor;
+        o
     }
 
-    fn get_real_cached(
-        &self,
-        vr: u32,
-        cache: &mut Option<(Input, crate::model::Outputs)>,
-    ) -> Result<f64, UnitError> {
+    fn get_real_cached(&self, vr: u32, cache: &mut Option<Observed>) -> Result<f64, UnitError> {
         let var = self.find(VarType::Real, vr)?;
-        let sim = self.sim.as_ref();
-        let (applied, out) = match var.binding {
-            Binding::Out(_) => *cache.get_or_insert_with(|| self.now()),
-            _ => Default::default(),
-        };
-        let a = self.anchor;
         Ok(match var.binding {
             Binding::Param(i) => PARAMS[i].get(&self.params),
-            Binding::X0 => self.x0,
-            Binding::Xd0 => self.xd0,
-            Binding::In(f) => match f {
-                InputField::Cop => self.input.cop,
-                InputField::TauW => self.input.tau_w,
-                InputField::Zdd => self.input.zdd,
-                InputField::Push => self.input.push,
-                InputField::Anchor => self.anchor,
+            Binding::Row(r) => match MODEL_ROWS[r].value {
+                ModelValue::Real { get, .. } => get(self),
+                ModelValue::Output(get) => get(cache.get_or_insert_with(|| self.observe())),
+                _ => 0.0,
             },
-            Binding::Out(f) => match f {
-                OutputField::X => shift(a, out.x),
-                OutputField::Xd => out.xd,
-                OutputField::Z => out.z,
-                OutputField::Zd => out.zd,
-                OutputField::Zmp => shift(a, out.zmp),
-                OutputField::Cp => shift(a, out.cp),
-                OutputField::Cmp => shift(a, out.cmp),
-                OutputField::ThetaW => out.theta_w,
-                OutputField::ThetaWDot => out.theta_w_dot,
-                OutputField::AppliedCop => shift(a, applied.cop),
-                OutputField::AppliedTau => applied.tau_w,
-                OutputField::AppliedZdd => applied.zdd,
-                OutputField::Recovered | OutputField::Fallen => 0.0,
-            },
-            Binding::State(i) => sim.map_or(0.0, |s| s.state[i]),
-            Binding::Strategy | Binding::StopOnFall | Binding::Telemetry(_) => 0.0,
+            Binding::State(i) => self.sim.as_ref().map_or(0.0, |s| s.state[i]),
+            Binding::Telemetry(_) => 0.0,
         })
     }
 
     /// Reads a Boolean variable.
     pub fn get_boolean(&self, vr: u32) -> Result<bool, UnitError> {
         let var = self.find(VarType::Boolean, vr)?;
-        let m = self.sim.as_ref().map(|s| s.monitor);
-        Ok(match var.binding {
-            Binding::StopOnFall => self.stop_on_fall,
-            Binding::Out(OutputField::Recovered) => m.is_some_and(|m| m.at_rest),
-            Binding::Out(OutputField::Fallen) => m.is_some_and(|m| m.fallen()),
+        Ok(match row_value(var.binding) {
+            Some(ModelValue::Flag { get, .. }) => get(self),
+            Some(ModelValue::Status(get)) => get(&self.observe()),
             _ => false,
         })
     }
@@ -698,8 +245,8 @@ impl ModelUnit {
     /// Reads a String variable.
     pub fn get_string(&self, vr: u32) -> Result<&str, UnitError> {
         let var = self.find(VarType::String, vr)?;
-        match var.binding {
-            Binding::Strategy => Ok(&self.strategy),
+        match row_value(var.binding) {
+            Some(ModelValue::Text { get, .. }) => Ok(get(self)),
             _ => Err(UnitError::UnknownVr { kind: "String", vr }),
         }
     }
@@ -729,7 +276,9 @@ impl ModelUnit {
         }
     }
 
-    /// Writes a Real variable; `initialized` says whether initialisation has ended.
+    /// Writes a Real variable; `initialized` says whether initialisation has ended. The
+    /// checks follow the row: a parameter's range, an input's finiteness (the simulator then
+    /// gets the new inputs).
     pub fn set_real(&mut self, vr: u32, value: f64, initialized: bool) -> Result<(), UnitError> {
         let var = self.find(VarType::Real, vr)?;
         check_settable(var, initialized)?;
@@ -739,45 +288,36 @@ impl ModelUnit {
                 PARAMS[i].check(value)?;
                 self.params.set(PARAMS[i].name, value)?;
             }
-            Binding::X0 | Binding::Xd0 => {
-                let name = if binding == Binding::X0 {
-                    "init.x0"
-                } else {
-                    "init.xd0"
+            Binding::Row(r) => {
+                let row = &MODEL_ROWS[r];
+                let ModelValue::Real { set, .. } = row.value else {
+                    return Err(UnitError::UnknownVr { kind: "Real", vr });
                 };
-                let in_range = min.is_none_or(|lo| value >= lo) && max.is_none_or(|hi| value <= hi);
-                if !value.is_finite() || !in_range {
-                    return Err(UnitError::Initial {
-                        name,
-                        value,
-                        min: min.unwrap_or(f64::NEG_INFINITY),
-                        max: max.unwrap_or(f64::INFINITY),
-                    });
-                }
-                if binding == Binding::X0 {
-                    self.x0 = value;
-                } else {
-                    self.xd0 = value;
-                }
-            }
-            Binding::In(f) => {
-                if !value.is_finite() {
-                    return Err(InputError {
-                        name: var_static_name(f),
-                        value,
+                if row.causality == Causality::Input {
+                    if !value.is_finite() {
+                        return Err(InputError {
+                            name: row.name,
+                            value,
+                        }
+                        .into());
                     }
-                    .into());
-                }
-                match f {
-                    InputField::Cop => self.input.cop = value,
-                    InputField::TauW => self.input.tau_w = value,
-                    InputField::Zdd => self.input.zdd = value,
-                    InputField::Push => self.input.push = value,
-                    InputField::Anchor => self.move_anchor(value),
-                }
-                let u = self.relative_input();
-                if let Some(sim) = self.sim.as_mut() {
-                    sim.set_external(u)?;
+                    set(self, value);
+                    let u = self.relative_input();
+                    if let Some(sim) = self.sim.as_mut() {
+                        sim.set_external(u)?;
+                    }
+                } else {
+                    let in_range =
+                        min.is_none_or(|lo| value >= lo) && max.is_none_or(|hi| value <= hi);
+                    if !value.is_finite() || !in_range {
+                        return Err(UnitError::Initial {
+                            name: row.name,
+                            value,
+                            min: min.unwrap_or(f64::NEG_INFINITY),
+                            max: max.unwrap_or(f64::INFINITY),
+                        });
+                    }
+                    set(self, value);
                 }
             }
             _ => return Err(UnitError::UnknownVr { kind: "Real", vr }),
@@ -794,8 +334,8 @@ impl ModelUnit {
     ) -> Result<(), UnitError> {
         let var = self.find(VarType::Boolean, vr)?;
         check_settable(var, initialized)?;
-        match var.binding {
-            Binding::StopOnFall => self.stop_on_fall = value,
+        match row_value(var.binding) {
+            Some(ModelValue::Flag { set, .. }) => set(self, value),
             _ => {
                 return Err(UnitError::UnknownVr {
                     kind: "Boolean",
@@ -810,14 +350,10 @@ impl ModelUnit {
     pub fn set_string(&mut self, vr: u32, value: &str, initialized: bool) -> Result<(), UnitError> {
         let var = self.find(VarType::String, vr)?;
         check_settable(var, initialized)?;
-        match var.binding {
-            Binding::Strategy => {
-                parse_control(self.kind, value)?;
-                self.strategy = value.to_string();
-            }
-            _ => return Err(UnitError::UnknownVr { kind: "String", vr }),
+        match row_value(var.binding) {
+            Some(ModelValue::Text { set, .. }) => set(self, value),
+            _ => Err(UnitError::UnknownVr { kind: "String", vr }),
         }
-        Ok(())
     }
 
     /// Whether the run has fallen.
@@ -943,13 +479,12 @@ impl Unit for ModelUnit {
     }
 }
 
-fn var_static_name(f: InputField) -> &'static str {
-    match f {
-        InputField::Cop => "input.cop",
-        InputField::TauW => "input.tau_w",
-        InputField::Zdd => "input.zdd",
-        InputField::Push => "input.push",
-        InputField::Anchor => "input.anchor",
+/// How the declared row behind `binding` is read and written (`None` for a row generated from
+/// another table).
+fn row_value(binding: Binding) -> Option<ModelValue> {
+    match binding {
+        Binding::Row(r) => Some(MODEL_ROWS[r].value),
+        _ => None,
     }
 }
 

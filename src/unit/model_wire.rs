@@ -4,8 +4,9 @@
 //! reading. Decoding validates every value and names the first problem.
 
 use super::codec::{Fail, Reader, Writer};
-use super::model::{parse_control, Binding, ModelUnit};
+use super::model::{parse_control, ModelUnit};
 use super::Snapshot;
+use super::{vr_named, VarType};
 use crate::model::MAX_STATES;
 use crate::models::{Model, ModelKind};
 use crate::run::{Control, FallReason, Monitor, Outcome, Simulator};
@@ -226,13 +227,10 @@ fn decode_unit(bytes: &[u8], template: &ModelUnit) -> Result<ModelUnit, Fail> {
     }
     let mut unit = template.clone();
     unit.params = r.params("parameters")?;
-    for (binding, what) in [(Binding::X0, "init.x0"), (Binding::Xd0, "init.xd0")] {
+    // Written through the table, so the initial conditions are checked as on any write.
+    for what in ["init.x0", "init.xd0"] {
         let value = r.f64(what)?;
-        let vr = unit
-            .variables()
-            .iter()
-            .find(|v| v.binding == binding)
-            .map(|v| v.vr);
+        let vr = vr_named(unit.variables(), VarType::Real, what);
         let vr = vr.ok_or_else(|| format!("{what}: not in the variable table"))?;
         unit.set_real(vr, value, false).map_err(|e| e.to_string())?;
     }
@@ -276,10 +274,7 @@ mod tests {
             }
             // An anchor moved since the last step (its origin is part of the state).
             unit.set_real(
-                unit.variables()
-                    .iter()
-                    .find(|v| v.binding == Binding::In(crate::unit::InputField::Anchor))
-                    .map_or(0, |v| v.vr),
+                vr_named(unit.variables(), VarType::Real, "input.anchor").unwrap_or(0),
                 0.05,
                 true,
             )
