@@ -23,7 +23,8 @@ use crate::run::{Control, FallReason, InputError, Outcome, Simulator};
 use crate::strategy::StrategySet;
 use table::variables_of;
 pub use table::{
-    default_strategy_text, model_variables, Binding, ModelRow, ModelValue, Observed, MODEL_ROWS,
+    default_strategy_text, model_variables, Binding, Flags, ModelRow, ModelValue, Observed,
+    MODEL_ROWS,
 };
 #[cfg(test)]
 use table::{VR_INPUTS, VR_OUTPUTS, VR_STATES};
@@ -207,8 +208,16 @@ impl ModelUnit {
         Ok(())
     }
 
-    /// What the outputs read now: the applied input, outputs and flags of the simulation
-    /// (zero and false before initialisation) and the anchor.
+    /// The monitor's flags now (false before initialisation).
+    fn flags(&self) -> Flags {
+        self.sim.as_ref().map_or_else(Flags::default, |s| Flags {
+            at_rest: s.monitor.at_rest,
+            fallen: s.monitor.fallen(),
+        })
+    }
+
+    /// What the Real outputs read now: the applied input and outputs of the simulation (zero
+    /// before initialisation) and the anchor.
     fn observe(&self) -> Observed {
         let mut o = self
             .sim
@@ -237,7 +246,7 @@ impl ModelUnit {
         let var = self.find(VarType::Boolean, vr)?;
         Ok(match row_value(var.binding) {
             Some(ModelValue::Flag { get, .. }) => get(self),
-            Some(ModelValue::Status(get)) => get(&self.observe()),
+            Some(ModelValue::Status(get)) => get(&self.flags()),
             _ => false,
         })
     }

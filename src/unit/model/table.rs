@@ -29,22 +29,30 @@ pub enum Binding {
     Telemetry(TelemetryField),
 }
 
-/// What the outputs of a model are computed from: the applied input, the model's outputs and
-/// the monitor's flags at one instant (a run-loop [`Sample`]), and the world position of the
-/// pivot. Outputs read it instead of the unit so that a unit and a recorded sample are read by
-/// the same accessor.
+/// What the Real outputs of a model are computed from: the applied input and the model's
+/// outputs at one instant (as in a run-loop [`Sample`]), and the world position of the pivot.
+/// Outputs read it instead of the unit so that a unit and a recorded sample are read by the
+/// same accessor.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Observed {
     /// The model's outputs, ankle frame.
     pub outputs: Outputs,
     /// The input that applies now (controller output or saturated external input), ankle frame.
     pub applied: Input,
+    /// The monitor's flags.
+    pub flags: Flags,
+    /// World position of the pivot, m (`input.anchor`; 0 for a run-loop sample).
+    pub anchor: f64,
+}
+
+/// What the Boolean outputs of a model are read from: the monitor's flags (apart from
+/// [`Observed`], since reading them needs no evaluation of the controller).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Flags {
     /// The recovery criterion holds now.
     pub at_rest: bool,
     /// The run has fallen (latched).
     pub fallen: bool,
-    /// World position of the pivot, m (`input.anchor`; 0 for a run-loop sample).
-    pub anchor: f64,
 }
 
 impl Observed {
@@ -53,8 +61,10 @@ impl Observed {
         Observed {
             outputs: s.outputs,
             applied: s.input,
-            at_rest: s.at_rest,
-            fallen: s.fallen,
+            flags: Flags {
+                at_rest: s.at_rest,
+                fallen: s.fallen,
+            },
             anchor: 0.0,
         }
     }
@@ -98,9 +108,11 @@ pub enum ModelValue {
         /// Writes the value.
         set: fn(&mut ModelUnit, bool),
     },
-    /// A Boolean output, computed from the simulation now (and streamed as 0 or 1).
-    Status(fn(&Observed) -> bool),
-    /// A String the unit holds; its start depends on the model.
+    /// A Boolean output, read from the monitor now (and streamed as 0 or 1).
+    Status(fn(&Flags) -> bool),
+    /// A String the unit holds; its start depends on the model. (The start is a function of
+    /// the model rather than read from a fresh unit, as for the other rows, because FMI start
+    /// texts are static and the unit owns its text.)
     Text {
         /// The start value of `kind`'s unit.
         start: fn(ModelKind) -> &'static str,
@@ -228,7 +240,7 @@ impl ModelRow {
         name: &'static str,
         vr: u32,
         description: &'static str,
-        get: fn(&Observed) -> bool,
+        get: fn(&Flags) -> bool,
     ) -> Self {
         ModelRow {
             name,
@@ -288,7 +300,7 @@ impl ModelRow {
     pub fn signal(&self, o: &Observed) -> Option<f64> {
         match self.value {
             ModelValue::Output(get) => Some(get(o)),
-            ModelValue::Status(get) => Some(if get(o) { 1.0 } else { 0.0 }),
+            ModelValue::Status(get) => Some(if get(&o.flags) { 1.0 } else { 0.0 }),
             ModelValue::Real {
                 signal: Some(get), ..
             } => Some(get(o)),
@@ -501,9 +513,9 @@ pub const MODEL_ROWS: &[ModelRow] = &[
         "recovered",
         1,
         "the robot is in static balance now (see the recovery criterion)",
-        |o| o.at_rest,
+        |f| f.at_rest,
     ),
-    ModelRow::status("fallen", 2, "the robot has fallen (latched)", |o| o.fallen),
+    ModelRow::status("fallen", 2, "the robot has fallen (latched)", |f| f.fallen),
 ];
 
 /// The start of `strategy` for `kind`: every strategy the model has.
