@@ -38,68 +38,164 @@ pub const DEFAULT_WAIT: f64 = 2.0;
 /// Largest `telemetry.wait`, s.
 pub const MAX_WAIT: f64 = 60.0;
 
-/// The telemetry rows with their value references, types and start values (one source for
-/// the tables, the dispatch and the checks).
-const ROWS: [(TelemetryField, &str, u32, Start, &str, &str); 5] = [
-    (
-        TelemetryField::Enabled,
-        "telemetry.enabled",
-        TELEMETRY_VR,
-        Start::Boolean(Some(false)),
-        "",
-        "true: stream every Real output over Zenoh at the start and after every step (off by default; never fails or blocks a step, samples that cannot be sent are counted and reported at fmi2Terminate)",
-    ),
-    (
-        TelemetryField::Endpoint,
-        "telemetry.endpoint",
-        TELEMETRY_VR,
-        Start::String(Some(DEFAULT_ENDPOINT)),
-        "",
-        "Zenoh endpoint to connect to, tcp/HOST:PORT (the default is where `ipm record` listens)",
-    ),
-    (
-        TelemetryField::Run,
-        "telemetry.run",
-        TELEMETRY_VR + 1,
-        Start::String(Some(DEFAULT_RUN)),
-        "",
-        "run id of the key ipm/<run>/<unit>/...: non-empty, none of / * $ ? # or spaces",
-    ),
-    (
-        TelemetryField::Unit,
-        "telemetry.unit",
-        TELEMETRY_VR + 2,
-        Start::String(Some("")),
-        "",
-        "unit name of the key ipm/<run>/<unit>/...; empty: the FMI instance name (characters a key cannot hold become _)",
-    ),
-    (
-        TelemetryField::Wait,
-        "telemetry.wait",
-        TELEMETRY_VR,
-        Start::Real(Some(DEFAULT_WAIT)),
-        "s",
-        "at fmi2ExitInitializationMode, wait up to this long for a recorder to subscribe (so the first samples are not lost); streaming starts anyway",
-    ),
+/// How a telemetry row is read and written in [`TelemetrySettings`]; the FMI type follows from
+/// the variant.
+#[derive(Clone, Copy)]
+enum Setting {
+    /// A Boolean.
+    Flag {
+        /// Reads the value.
+        get: fn(&TelemetrySettings) -> bool,
+        /// Writes the value.
+        set: fn(&mut TelemetrySettings, bool),
+    },
+    /// A String, written once `check` accepts it (else `check` says what is allowed).
+    Text {
+        /// Where the value is held.
+        held: fn(&mut TelemetrySettings) -> &mut String,
+        /// Reads the value.
+        get: fn(&TelemetrySettings) -> &str,
+        /// Why a value is refused, if it is.
+        check: fn(&str) -> Result<(), &'static str>,
+    },
+    /// A Real number of seconds within the row's range.
+    Seconds {
+        /// Reads the value.
+        get: fn(&TelemetrySettings) -> f64,
+        /// Writes a checked value.
+        set: fn(&mut TelemetrySettings, f64),
+        /// What is allowed (the range, in words).
+        rule: &'static str,
+    },
+}
+
+/// One telemetry row: which parameter, name, value reference, start, unit, description, the
+/// allowed range of a Real, and how the value is held.
+struct Row {
+    field: TelemetryField,
+    name: &'static str,
+    vr: u32,
+    start: Start,
+    unit: &'static str,
+    description: &'static str,
+    range: Option<(f64, f64)>,
+    setting: Setting,
+}
+
+/// The telemetry rows, in the order of [`TelemetryField`] (one source for the tables, the
+/// dispatch and the checks).
+const ROWS: [Row; 5] = [
+    Row {
+        field: TelemetryField::Enabled,
+        name: "telemetry.enabled",
+        vr: TELEMETRY_VR,
+        start: Start::Boolean(Some(false)),
+        unit: "",
+        description: "true: stream every Real output over Zenoh at the start and after every step (off by default; never fails or blocks a step, samples that cannot be sent are counted and reported at fmi2Terminate)",
+        range: None,
+        setting: Setting::Flag {
+            get: |s| s.enabled,
+            set: |s, v| s.enabled = v,
+        },
+    },
+    Row {
+        field: TelemetryField::Endpoint,
+        name: "telemetry.endpoint",
+        vr: TELEMETRY_VR,
+        start: Start::String(Some(DEFAULT_ENDPOINT)),
+        unit: "",
+        description: "Zenoh endpoint to connect to, tcp/HOST:PORT (the default is where `ipm record` listens)",
+        range: None,
+        setting: Setting::Text {
+            held: |s| &mut s.endpoint,
+            get: |s| &s.endpoint,
+            check: |v| {
+                if is_tcp_endpoint(v) {
+                    Ok(())
+                } else {
+                    Err("must be tcp/HOST:PORT, e.g. tcp/127.0.0.1:7447 (TCP is the only transport of the FMU)")
+                }
+            },
+        },
+    },
+    Row {
+        field: TelemetryField::Run,
+        name: "telemetry.run",
+        vr: TELEMETRY_VR + 1,
+        start: Start::String(Some(DEFAULT_RUN)),
+        unit: "",
+        description: "run id of the key ipm/<run>/<unit>/...: non-empty, none of / * $ ? # or spaces",
+        range: None,
+        setting: Setting::Text {
+            held: |s| &mut s.run,
+            get: |s| &s.run,
+            check: |v| {
+                if is_key_chunk(v) {
+                    Ok(())
+                } else {
+                    Err("must be a key chunk: non-empty, none of / * $ ? # or spaces")
+                }
+            },
+        },
+    },
+    Row {
+        field: TelemetryField::Unit,
+        name: "telemetry.unit",
+        vr: TELEMETRY_VR + 2,
+        start: Start::String(Some("")),
+        unit: "",
+        description: "unit name of the key ipm/<run>/<unit>/...; empty: the FMI instance name (characters a key cannot hold become _)",
+        range: None,
+        setting: Setting::Text {
+            held: |s| &mut s.unit,
+            get: |s| &s.unit,
+            check: |v| {
+                if v.is_empty() || is_key_chunk(v) {
+                    Ok(())
+                } else {
+                    Err("must be empty (the instance name) or a key chunk: none of / * $ ? # or spaces")
+                }
+            },
+        },
+    },
+    Row {
+        field: TelemetryField::Wait,
+        name: "telemetry.wait",
+        vr: TELEMETRY_VR,
+        start: Start::Real(Some(DEFAULT_WAIT)),
+        unit: "s",
+        description: "at fmi2ExitInitializationMode, wait up to this long for a recorder to subscribe (so the first samples are not lost); streaming starts anyway",
+        range: Some((0.0, MAX_WAIT)),
+        setting: Setting::Seconds {
+            get: |s| s.wait,
+            set: |s, v| s.wait = v,
+            rule: "must be a finite number of seconds in [0, 60]",
+        },
+    },
 ];
+
+/// The row of `field` ([`ROWS`] is in the order of the fields; a test checks it).
+fn row(field: TelemetryField) -> &'static Row {
+    &ROWS[field as usize]
+}
 
 /// The telemetry rows of a variable table, each bound to `bind(field)`. Parameters, fixed:
 /// settable before the end of initialisation only.
 pub fn telemetry_variables<B>(bind: impl Fn(TelemetryField) -> B) -> Vec<Variable<B>> {
     ROWS.iter()
-        .map(|(field, name, vr, start, unit, description)| Variable {
-            name: (*name).to_string(),
-            vr: *vr,
+        .map(|r| Variable {
+            name: r.name.to_string(),
+            vr: r.vr,
             causality: Causality::Parameter,
             variability: Variability::Fixed,
             initial: Initial::Exact,
-            start: start.clone(),
-            unit,
-            description: (*description).to_string(),
-            min: (*field == TelemetryField::Wait).then_some(0.0),
-            max: (*field == TelemetryField::Wait).then_some(MAX_WAIT),
+            start: r.start.clone(),
+            unit: r.unit,
+            description: r.description.to_string(),
+            min: r.range.map(|(lo, _)| lo),
+            max: r.range.map(|(_, hi)| hi),
             nominal: None,
-            binding: bind(*field),
+            binding: bind(r.field),
             depends_on: Vec::new(),
         })
         .collect()
@@ -111,15 +207,13 @@ pub fn telemetry_field(t: VarType, vr: u32) -> Option<TelemetryField> {
         return None;
     }
     ROWS.iter()
-        .find(|(_, _, r, start, _, _)| *r == vr && start.var_type() == t)
-        .map(|(f, ..)| *f)
+        .find(|r| r.vr == vr && r.start.var_type() == t)
+        .map(|r| r.field)
 }
 
 /// The name of a telemetry parameter.
 pub fn telemetry_name(field: TelemetryField) -> &'static str {
-    ROWS.iter()
-        .find(|(f, ..)| *f == field)
-        .map_or("telemetry", |(_, name, ..)| *name)
+    row(field).name
 }
 
 /// A telemetry value that is refused: names the parameter, the value and the rule.
@@ -223,33 +317,34 @@ impl TelemetrySettings {
         }
     }
 
-    /// Reads a Boolean parameter.
+    /// Reads a Boolean parameter (false for a field that is not one).
     pub fn get_boolean(&self, field: TelemetryField) -> bool {
-        field == TelemetryField::Enabled && self.enabled
+        match row(field).setting {
+            Setting::Flag { get, .. } => get(self),
+            _ => false,
+        }
     }
 
     /// Reads a String parameter (empty for a field that is not one).
     pub fn get_string(&self, field: TelemetryField) -> &str {
-        match field {
-            TelemetryField::Endpoint => &self.endpoint,
-            TelemetryField::Run => &self.run,
-            TelemetryField::Unit => &self.unit,
-            TelemetryField::Enabled | TelemetryField::Wait => "",
+        match row(field).setting {
+            Setting::Text { get, .. } => get(self),
+            _ => "",
         }
     }
 
     /// Reads a Real parameter (0 for a field that is not one).
     pub fn get_real(&self, field: TelemetryField) -> f64 {
-        match field {
-            TelemetryField::Wait => self.wait,
+        match row(field).setting {
+            Setting::Seconds { get, .. } => get(self),
             _ => 0.0,
         }
     }
 
-    /// Writes a Boolean parameter.
+    /// Writes a Boolean parameter (a field that is not one is left alone).
     pub fn set_boolean(&mut self, field: TelemetryField, value: bool) {
-        if field == TelemetryField::Enabled {
-            self.enabled = value;
+        if let Setting::Flag { set, .. } = row(field).setting {
+            set(self, value);
         }
     }
 
@@ -259,15 +354,17 @@ impl TelemetrySettings {
         field: TelemetryField,
         value: f64,
     ) -> Result<(), TelemetrySettingError> {
-        if field == TelemetryField::Wait {
-            if !(value.is_finite() && (0.0..=MAX_WAIT).contains(&value)) {
+        let r = row(field);
+        if let Setting::Seconds { set, rule, .. } = r.setting {
+            let in_range = r.range.is_none_or(|(lo, hi)| (lo..=hi).contains(&value));
+            if !(value.is_finite() && in_range) {
                 return Err(TelemetrySettingError {
-                    name: telemetry_name(field),
+                    name: r.name,
                     value: value.to_string(),
-                    rule: "must be a finite number of seconds in [0, 60]",
+                    rule,
                 });
             }
-            self.wait = value;
+            set(self, value);
         }
         Ok(())
     }
@@ -279,37 +376,14 @@ impl TelemetrySettings {
         field: TelemetryField,
         value: &str,
     ) -> Result<(), TelemetrySettingError> {
-        let bad = |rule| TelemetrySettingError {
-            name: telemetry_name(field),
-            value: value.to_string(),
-            rule,
-        };
-        match field {
-            TelemetryField::Endpoint => {
-                if !is_tcp_endpoint(value) {
-                    return Err(bad(
-                        "must be tcp/HOST:PORT, e.g. tcp/127.0.0.1:7447 (TCP is the only transport of the FMU)",
-                    ));
-                }
-                value.clone_into(&mut self.endpoint);
-            }
-            TelemetryField::Run => {
-                if !is_key_chunk(value) {
-                    return Err(bad(
-                        "must be a key chunk: non-empty, none of / * $ ? # or spaces",
-                    ));
-                }
-                value.clone_into(&mut self.run);
-            }
-            TelemetryField::Unit => {
-                if !value.is_empty() && !is_key_chunk(value) {
-                    return Err(bad(
-                        "must be empty (the instance name) or a key chunk: none of / * $ ? # or spaces",
-                    ));
-                }
-                value.clone_into(&mut self.unit);
-            }
-            TelemetryField::Enabled | TelemetryField::Wait => {}
+        let r = row(field);
+        if let Setting::Text { held, check, .. } = r.setting {
+            check(value).map_err(|rule| TelemetrySettingError {
+                name: r.name,
+                value: value.to_string(),
+                rule,
+            })?;
+            value.clone_into(held(self));
         }
         Ok(())
     }
@@ -318,6 +392,14 @@ impl TelemetrySettings {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_field_has_its_own_row() {
+        use TelemetryField::*;
+        for field in [Enabled, Endpoint, Run, Unit, Wait] {
+            assert_eq!(row(field).field, field);
+        }
+    }
 
     #[test]
     fn rows_are_typed_and_found_by_reference() {
