@@ -21,12 +21,13 @@
 
 use std::sync::Arc;
 
+mod row;
 mod snapshot;
 mod variables;
 
+pub use row::{At, Each, EngineRow, EngineValue, Group, Joint, Now, JOINTS};
 pub use variables::{
-    engine_variables, At, ConfigReal, Each, EngineBinding, EngineRow, EngineValue, EngineVariable,
-    Group, Now, CONFIG_REALS, ENGINE_ROWS, JOINTS,
+    engine_variables, ConfigReal, EngineBinding, EngineVariable, CONFIG_REALS, ENGINE_ROWS,
 };
 
 use super::config::{EngineConfig, PlantKind};

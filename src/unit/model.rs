@@ -9,6 +9,7 @@
 
 use std::sync::Arc;
 
+mod row;
 mod table;
 
 use super::telemetry::TelemetryField;
@@ -21,11 +22,9 @@ use crate::models::ModelKind;
 use crate::params::{Params, PARAMS};
 use crate::run::{Control, FallReason, InputError, Outcome, Simulator};
 use crate::strategy::StrategySet;
+pub use row::{Flags, ModelRow, ModelValue, Observed};
 use table::variables_of;
-pub use table::{
-    default_strategy_text, model_variables, Binding, Flags, ModelRow, ModelValue, Observed,
-    MODEL_ROWS,
-};
+pub use table::{default_strategy_text, model_variables, Binding, MODEL_ROWS};
 #[cfg(test)]
 use table::{VR_INPUTS, VR_OUTPUTS, VR_STATES};
 
