@@ -6,7 +6,7 @@ use super::EngineUnit;
 use crate::engine::engine::EngineOutputs;
 use crate::engine::ik::LegJoints;
 use crate::engine::plant::PlantCommand;
-use crate::unit::{Causality, Variability};
+use crate::unit::{Causality, Start, Variability};
 
 /// Which instance of a repeated row a variable is: its leg and its axis or joint (0 where the
 /// row does not repeat over them).
@@ -158,6 +158,22 @@ pub enum EngineValue {
     },
     /// A String output.
     Label(fn(&Now) -> &'static str),
+}
+
+impl EngineValue {
+    /// The type and start value: what a held value reads in `fresh`, none for an output.
+    pub(super) fn start(&self, fresh: &EngineUnit) -> Start {
+        match *self {
+            EngineValue::Real { get, .. } => Start::Real(Some(get(fresh))),
+            EngineValue::Output(_) => Start::Real(None),
+            EngineValue::Integer { get, .. } => Start::Integer(Some(get(fresh))),
+            EngineValue::Count(_) => Start::Integer(None),
+            EngineValue::Flag { get, .. } => Start::Boolean(Some(get(fresh))),
+            EngineValue::Status(_) => Start::Boolean(None),
+            EngineValue::Text { get, .. } => Start::String(Some(get(fresh))),
+            EngineValue::Label(_) => Start::String(None),
+        }
+    }
 }
 
 /// One declared row of the engine's table.

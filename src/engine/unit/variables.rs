@@ -1,8 +1,8 @@
 //! The walking engine's variable table, declared once as data: [`ENGINE_ROWS`] holds every row
 //! the engine declares itself (name, causality, unit, description and how it is read and
-//! written; see `row`), in groups that repeat a row per axis, leg or joint; [`engine_variables`] expands it
-//! with the rows generated from other tables ([`PARAMS`], [`CONFIG_REALS`], the telemetry
-//! parameters).
+//! written; see `row`), in groups that repeat a row per axis, leg or joint;
+//! [`engine_variables`] expands it with the rows generated from other tables ([`PARAMS`],
+//! [`CONFIG_REALS`], the telemetry parameters).
 //!
 //! The modelDescription.xml and the unit's value-reference dispatch ([`super::EngineUnit`]) read
 //! these rows, so a variable's facts are written here and nowhere else. Start values are not
@@ -631,23 +631,13 @@ pub(super) fn variables_of(fresh: &EngineUnit) -> Vec<EngineVariable> {
                     }
                     text
                 };
-                let start = match row.value {
-                    EngineValue::Real { get, .. } => Start::Real(Some(get(fresh))),
-                    EngineValue::Output(_) => Start::Real(None),
-                    EngineValue::Integer { get, .. } => Start::Integer(Some(get(fresh))),
-                    EngineValue::Count(_) => Start::Integer(None),
-                    EngineValue::Flag { get, .. } => Start::Boolean(Some(get(fresh))),
-                    EngineValue::Status(_) => Start::Boolean(None),
-                    EngineValue::Text { get, .. } => Start::String(Some(get(fresh))),
-                    EngineValue::Label(_) => Start::String(None),
-                };
                 v.push(EngineVariable {
                     name: fill(row.name),
                     vr,
                     causality: row.causality,
                     variability: row.variability,
                     initial: Initial::of(row.causality),
-                    start,
+                    start: row.value.start(fresh),
                     unit: row.unit,
                     description: fill(row.description),
                     min: row.range.map(|(lo, _)| lo),
@@ -691,5 +681,27 @@ fn parse_plant_mode(text: &str) -> Option<PlantKind> {
         "internal" => Some(PlantKind::Internal),
         "external" => Some(PlantKind::External),
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn repeated_groups_number_the_real_outputs_without_gaps() {
+        // The groups' first references are written by hand: each must follow the last one.
+        let mut outputs: Vec<u32> = engine_variables()
+            .iter()
+            .filter(|v| {
+                v.causality == Causality::Output && v.var_type() == crate::unit::VarType::Real
+            })
+            .map(|v| v.vr)
+            .collect();
+        let in_order = outputs.clone();
+        outputs.sort_unstable();
+        assert_eq!(outputs, in_order, "table order is value-reference order");
+        let want: Vec<u32> = (200..).take(outputs.len()).collect();
+        assert_eq!(outputs, want);
     }
 }

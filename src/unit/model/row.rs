@@ -6,7 +6,7 @@ use super::ModelUnit;
 use crate::model::{Capabilities, Input, Outputs};
 use crate::models::ModelKind;
 use crate::run::Sample;
-use crate::unit::{Causality, UnitError, Variability};
+use crate::unit::{Causality, Start, UnitError, Variability};
 
 /// What the Real outputs of a model are computed from: the applied input and the model's
 /// outputs at one instant (as in a run-loop [`Sample`]), and the world position of the pivot.
@@ -100,6 +100,19 @@ pub enum ModelValue {
         /// Checks and writes a value.
         set: fn(&mut ModelUnit, &str) -> Result<(), UnitError>,
     },
+}
+
+impl ModelValue {
+    /// The type and start value: what a held value reads in `fresh`, none for an output.
+    pub(super) fn start(&self, fresh: &ModelUnit) -> Start {
+        match *self {
+            ModelValue::Real { get, .. } => Start::Real(Some(get(fresh))),
+            ModelValue::Output(_) => Start::Real(None),
+            ModelValue::Flag { get, .. } => Start::Boolean(Some(get(fresh))),
+            ModelValue::Status(_) => Start::Boolean(None),
+            ModelValue::Text { start, .. } => Start::String(Some(start(fresh.kind))),
+        }
+    }
 }
 
 /// One declared row of a balance-model table.

@@ -268,20 +268,13 @@ pub(super) fn variables_of(fresh: &ModelUnit) -> Vec<Variable> {
             .any(|r| r.causality == Causality::Input && r.vr == **vr && has(r))
     };
     for (i, row) in MODEL_ROWS.iter().enumerate().filter(|(_, r)| has(r)) {
-        let start = match row.value {
-            ModelValue::Real { get, .. } => Start::Real(Some(get(fresh))),
-            ModelValue::Output(_) => Start::Real(None),
-            ModelValue::Flag { get, .. } => Start::Boolean(Some(get(fresh))),
-            ModelValue::Status(_) => Start::Boolean(None),
-            ModelValue::Text { start, .. } => Start::String(Some(start(kind))),
-        };
         v.push(Variable {
             name: row.name.to_string(),
             vr: row.vr,
             causality: row.causality,
             variability: row.variability,
             initial: Initial::of(row.causality),
-            start,
+            start: row.value.start(fresh),
             unit: row.unit,
             description: row.description.to_string(),
             min: row.range.map(|(lo, _)| lo),
@@ -310,4 +303,24 @@ pub(super) fn variables_of(fresh: &ModelUnit) -> Vec<Variable> {
     }
     v.extend(telemetry_variables(Binding::Telemetry));
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outputs_depend_on_declared_inputs_only() {
+        for row in MODEL_ROWS {
+            for vr in row.depends_on {
+                assert!(
+                    MODEL_ROWS
+                        .iter()
+                        .any(|r| r.causality == Causality::Input && r.vr == *vr),
+                    "{}: {vr} is not an input",
+                    row.name
+                );
+            }
+        }
+    }
 }
