@@ -10,7 +10,11 @@ step() { printf '\n== %s (%ss)\n' "$*" "$(( $(date +%s) - start ))"; }
 
 step "system packages"
 need=()
-for pkg in libclang-dev pkg-config libfontconfig1-dev libfreetype-dev python3-venv; do
+# The viewer tests (tests/python/test_viewer.py) screenshot the native viewer under Xvfb with
+# software Vulkan and the web viewer in chromium with software WebGL.
+viewer_pkgs="xvfb xauth mesa-vulkan-drivers libvulkan1 libgl1-mesa-dri libegl1 libxkbcommon-x11-0
+  libxcursor1 libxrandr2 libxi6 libx11-xcb1 chromium chromium-driver"
+for pkg in libclang-dev pkg-config libfontconfig1-dev libfreetype-dev python3-venv $viewer_pkgs; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done
 if [ ${#need[@]} -gt 0 ]; then

@@ -168,6 +168,7 @@ impl Viewer {
                 found: "no `rerun` executable on PATH".into(),
             })?,
         };
+        let program = bundled_binary(&program).unwrap_or(program);
         let out = Command::new(&program)
             .arg("--version")
             .stdin(Stdio::null())
@@ -269,6 +270,31 @@ fn version_of(text: &str) -> Option<&str> {
         "rerun-cli" | "rerun" => words.next(),
         _ => None,
     }
+}
+
+/// The viewer binary inside the `rerun-sdk` package when `program` is the package's Python entry
+/// script (what pip puts on `PATH`): the script runs the binary as its child, so ending the
+/// script would leave the viewer running. Asks the script's own interpreter where the package
+/// is; `None` for anything else.
+fn bundled_binary(program: &Path) -> Option<PathBuf> {
+    let mut head = [0u8; 256];
+    let n = std::io::Read::read(&mut std::fs::File::open(program).ok()?, &mut head).ok()?;
+    let first = std::str::from_utf8(&head[..n]).ok()?.lines().next()?;
+    let interpreter = first.strip_prefix("#!")?.split_whitespace().next()?;
+    if !interpreter.contains("python") {
+        return None;
+    }
+    let out = Command::new(interpreter)
+        .args([
+            "-c",
+            "import os, rerun_cli; print(os.path.join(os.path.dirname(rerun_cli.__file__), 'rerun'))",
+        ])
+        .stdin(Stdio::null())
+        .stderr(Stdio::null())
+        .output()
+        .ok()?;
+    let path = PathBuf::from(String::from_utf8(out.stdout).ok()?.trim());
+    path.is_file().then_some(path)
 }
 
 fn on_path(name: &str) -> Option<PathBuf> {

@@ -1,0 +1,315 @@
+"""What a person sees: `ipm view` and the recordings in the Rerun viewer.
+
+- the recordings hold every entity of the layout with the rows expected, and the walking robot's
+  joints sit where the engine's forward kinematics of its joint outputs puts them;
+- `ipm view` says what to install when the viewer is missing or at another version, binds its
+  servers to loopback only, and ends the viewer it started;
+- screenshots of the native viewer (Xvfb + software Vulkan) and of the web viewer (Debian's
+  chromium with software WebGL, driven by chromium-driver until the canvas has drawn) show the
+  robot's and the points' colours in the 3D view.
+
+The screenshot tests skip with the reason only where no display or browser can start
+(`tests/run.sh` installs xvfb, mesa-vulkan-drivers, chromium and chromium-driver).
+"""
+
+import math
+import os
+import pathlib
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+import telemetry_helpers as th
+
+VENV_RERUN = pathlib.Path(sys.prefix) / "bin" / "rerun"
+
+# Colours of src/telemetry/scene.rs (the robot's links and joints, its torso, ZMP, capture point).
+BODY_RGB = (110, 130, 150)
+TORSO_RGB = (40, 160, 150)
+ZMP_RGB = (230, 120, 20)
+CP_RGB = (30, 120, 230)
+
+pytestmark = pytest.mark.skipif(th.telemetry_skip_reason() is not None, reason=str(th.telemetry_skip_reason()))
+
+
+def rerun_exe():
+    """The viewer of the venv's rerun-sdk (the pinned 0.36.3)."""
+    exe = shutil.which("rerun", path=str(VENV_RERUN.parent)) or shutil.which("rerun")
+    assert exe, "rerun-sdk's `rerun` is not installed (tests/requirements.txt)"
+    return exe
+
+
+@pytest.fixture(scope="module")
+def main_job(tmp_path_factory):
+    """`ipm all` once: its walking push recovery and study recordings."""
+    out = tmp_path_factory.mktemp("all")
+    th.run_ipm(["all", "--quiet", "--out", out])
+    return out
+
+
+def chunks(path):
+    from rerun.experimental import RrdReader
+
+    return list(RrdReader(str(path)).stream().to_chunks())
+
+
+def rows_per_entity(path):
+    """{entity: temporal rows}, and the entities with static rows."""
+    counts, static = {}, set()
+    for c in chunks(path):
+        if c.is_static:
+            static.add(c.entity_path)
+        else:
+            counts[c.entity_path] = counts.get(c.entity_path, 0) + c.num_rows
+    return counts, static
+
+
+def test_the_walking_recording_holds_every_part_of_the_robot_scene_every_10_ms(main_job):
+    rrd = main_job / "walking" / "push_recovery.rrd"
+    counts, _ = rows_per_entity(rrd)
+    base = "/world/walking/engine"
+    # 8 s at one pose per 10 ms.
+    poses = 800
+    for part in ("feet", "support", "body/links", "body/joints", "body/torso", "points", "push"):
+        assert counts.get(f"{base}/{part}") == poses, (part, counts.get(f"{base}/{part}"))
+    assert counts.get("/events/walking/engine", 0) >= 4, "push start/end and footsteps"
+    plots = [e for e in counts if e.startswith("/plots/walking/engine/")]
+    assert {"/plots/walking/engine/com", "/plots/walking/engine/joint", "/plots/walking/engine/zmp"} <= set(plots)
+    for p in plots:
+        assert counts[p] == 8000, (p, counts[p])
+
+
+def test_the_robots_joints_are_the_engines_kinematics_of_its_joint_outputs(main_job):
+    """Knee and hip of each leg in the recording against the forward kinematics of the recorded
+    joint angles (hip roll, hip pitch, knee) from the recorded ankle, written out here."""
+    import pyarrow as pa  # noqa: F401  (rerun-sdk's dependency; the record batches are arrow)
+
+    mcap = main_job / "walking" / "push_recovery.mcap"
+    samples = th.mcap_samples(mcap)[("walking", "engine")]
+    by_time = {round(s["time"], 9): s for s in samples}
+    thigh, shin = 0.28, 0.28
+    checked = 0
+    for c in chunks(main_job / "walking" / "push_recovery.rrd"):
+        if c.entity_path != "/world/walking/engine/body/joints":
+            continue
+        batch = c.to_record_batch()
+        cols = {f.name: batch.column(f.name).to_pylist() for f in batch.schema}
+        times = cols["sim_time"]
+        positions = cols["Points3D:positions"]
+        for t, joints in zip(times, positions):
+            s = by_time[round(t.total_seconds() if hasattr(t, "total_seconds") else t / 1e9, 9)]
+            for k, leg in enumerate(("left", "right")):
+                hip, knee, ankle = joints[3 * k: 3 * k + 3]
+                roll, pitch, flex = (s[f"joint.{leg}.{j}"] for j in ("hip_roll", "hip_pitch", "knee"))
+                # Engine FK (src/engine/ik.rs): thigh angle pitch, shin angle pitch - knee.
+                r = thigh * math.cos(pitch) + shin * math.cos(pitch - flex)
+                d = (thigh * math.sin(pitch) + shin * math.sin(pitch - flex), r * math.sin(roll), -r * math.cos(roll))
+                foot = (s[f"foot.{leg}.x"], s[f"foot.{leg}.y"], s[f"foot.{leg}.z"])
+                assert ankle == pytest.approx(foot, abs=1e-6)
+                assert hip == pytest.approx([foot[i] - d[i] for i in range(3)], abs=1e-6)
+                rt = thigh * math.cos(pitch)
+                thigh_v = (thigh * math.sin(pitch), rt * math.sin(roll), -rt * math.cos(roll))
+                assert knee == pytest.approx([hip[i] + thigh_v[i] for i in range(3)], abs=1e-6)
+                checked += 1
+    assert checked >= 2 * 800
+
+
+def test_every_study_unit_shows_its_model_in_3d(main_job):
+    counts, static = rows_per_entity(main_job / "study" / "edges.rrd")
+    units = {e.split("/")[3] for e in counts if e.startswith("/world/study/")}
+    assert len(units) == 28, units  # the 14 (model, strategy set) pairs, recovered and fallen
+    for u in units:
+        for part in ("body/links", "body/masses", "points"):
+            assert counts.get(f"/world/study/{u}/{part}", 0) > 0, (u, part)
+        for part in ("foot", "band"):
+            assert f"/world/study/{u}/{part}" in static, (u, part)
+    flywheels = {u for u in units if f"/world/study/{u}/body/flywheel" in counts}
+    assert flywheels == {u for u in units if u.startswith(("lippfm", "elippfm"))}
+
+
+def run_view(args, env=None, timeout=30):
+    return subprocess.run([str(th.ipm_binary()), "view", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+def test_view_says_what_to_install_when_the_viewer_is_missing_or_another_version(tmp_path, main_job):
+    rrd = main_job / "walking" / "push_recovery.rrd"
+    env = dict(os.environ, IPM_RERUN=str(tmp_path / "no-such-rerun"))
+    r = run_view([rrd], env=env)
+    assert r.returncode == 2
+    assert "pip install rerun-sdk==0.36.3" in r.stderr and "no-such-rerun" in r.stderr, r.stderr
+    old = tmp_path / "rerun"
+    old.write_text("#!/bin/sh\necho 'rerun-cli 0.35.0 (base) [rustc 1.90]'\n")
+    old.chmod(0o755)
+    r = run_view([rrd], env=dict(os.environ, IPM_RERUN=str(old)))
+    assert r.returncode == 2 and "is Rerun 0.35.0" in r.stderr and "rerun-sdk==0.36.3" in r.stderr, r.stderr
+    r = run_view([tmp_path / "missing.rrd"], env=dict(os.environ, IPM_RERUN=rerun_exe()))
+    assert r.returncode == 2 and "missing.rrd" in r.stderr, r.stderr
+
+
+def listening(pid_tree):
+    """{(address, port)} of TCP sockets in LISTEN held by the processes `pid_tree`."""
+    inodes = set()
+    for pid in pid_tree:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                try:
+                    link = os.readlink(f"/proc/{pid}/fd/{fd}")
+                except OSError:
+                    continue
+                if link.startswith("socket:["):
+                    inodes.add(link[8:-1])
+        except OSError:
+            continue
+    found = set()
+    for table, v6 in (("/proc/net/tcp", False), ("/proc/net/tcp6", True)):
+        try:
+            lines = open(table).read().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            f = line.split()
+            if f[3] != "0A" or f[9] not in inodes:  # 0A: LISTEN
+                continue
+            addr, port = f[1].split(":")
+            if v6:
+                ip = "::1" if addr == "00000000000000000000000001000000" else ("::" if set(addr) == {"0"} else addr)
+            else:
+                ip = ".".join(str(int(addr[i: i + 2], 16)) for i in (6, 4, 2, 0))
+            found.add((ip, int(port, 16)))
+    return found
+
+
+def descendants(pid):
+    out, todo = [pid], [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            kids = open(f"/proc/{p}/task/{p}/children").read().split()
+        except OSError:
+            kids = []
+        out += map(int, kids)
+        todo += map(int, kids)
+    return out
+
+
+def start_web_view(target_args, tmp_path):
+    port, web_port = th.free_port(), th.free_port()
+    env = dict(os.environ, IPM_RERUN=rerun_exe())
+    proc = subprocess.Popen([str(th.ipm_binary()), "view", "--web", *map(str, target_args), "--port", str(port),
+                             "--web-port", str(web_port)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, cwd=tmp_path)
+    th.wait_for_port(port, timeout=60)
+    th.wait_for_port(web_port, timeout=60)
+    return proc, port, web_port
+
+
+def stop_view(proc):
+    """SIGTERM to the ipm process we started; it must end the viewer it started too."""
+    tree = descendants(proc.pid)
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=20)
+    deadline = time.time() + 20
+    while time.time() < deadline and any(os.path.exists(f"/proc/{p}") and not is_zombie(p) for p in tree[1:]):
+        time.sleep(0.2)
+    assert not [p for p in tree[1:] if os.path.exists(f"/proc/{p}") and not is_zombie(p)], "the viewer outlived ipm view"
+
+
+def is_zombie(pid):
+    try:
+        return open(f"/proc/{pid}/stat").read().split()[2] == "Z"
+    except OSError:
+        return True
+
+
+def test_view_web_listens_on_loopback_only_and_ends_its_viewer(main_job, tmp_path):
+    proc, port, web_port = start_web_view([main_job / "walking" / "push_recovery.rrd"], tmp_path)
+    try:
+        socks = listening(descendants(proc.pid))
+        assert ("127.0.0.1", port) in socks and ("127.0.0.1", web_port) in socks, socks
+        beyond = {s for s in socks if s[0] not in ("127.0.0.1", "::1")}
+        assert not beyond, f"listening beyond loopback: {beyond}"
+    finally:
+        stop_view(proc)
+    out = proc.stdout.read()
+    assert f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp://127.0.0.1:{port}/proxy" in out, out
+
+
+def colour_pixels(png, rgb, tol=60):
+    """Pixels within `tol` of `rgb` per channel (the 3D view shades its colours)."""
+    from PIL import Image
+
+    img = Image.open(png).convert("RGB")
+    w, h = img.size
+    px = img.load()
+    n = 0
+    for y in range(0, h, 2):
+        for x in range(0, w // 2, 2):  # the 3D view is the left part of the tab
+            p = px[x, y]
+            if all(abs(p[i] - rgb[i]) <= tol for i in range(3)):
+                n += 1
+    return n
+
+
+def assert_scene_drawn(png):
+    from PIL import Image
+
+    img = Image.open(png).convert("RGB")
+    assert len(set(img.resize((64, 36)).getdata())) > 50, "the screenshot is blank"
+    for name, rgb in (("robot", BODY_RGB), ("torso", TORSO_RGB)):
+        assert colour_pixels(png, rgb) > 20, f"no {name} pixels {rgb} in {png}"
+    points = colour_pixels(png, ZMP_RGB) + colour_pixels(png, CP_RGB)
+    assert points > 20, f"no ZMP or capture point pixels in {png}"
+
+
+def test_native_viewer_screenshot_shows_the_walking_robot(main_job, tmp_path):
+    if not shutil.which("xvfb-run"):
+        pytest.skip("no xvfb-run: install xvfb (tests/run.sh does)")
+    shot = tmp_path / "native.png"
+    cmd = ["xvfb-run", "-a", "-s", "-screen 0 1600x900x24", rerun_exe(), "--renderer", "vulkan", "--window-size",
+           "1280x720", "--screenshot-to", str(shot), str(main_job / "walking" / "push_recovery.rrd")]
+    # The viewer exits 102 after writing the PNG (stack notes): the file is what counts.
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    if not shot.exists() and ("cannot open display" in r.stderr or "Vulkan" in r.stderr and "adapter" in r.stderr):
+        pytest.skip(f"no display or software Vulkan here: {r.stderr[-300:]}")
+    assert shot.exists(), r.stderr[-2000:]
+    assert_scene_drawn(shot)
+
+
+def test_web_viewer_screenshot_in_chromium_shows_the_walking_robot(main_job, tmp_path):
+    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
+    if not (chromium and driver):
+        pytest.skip("no chromium/chromium-driver: install them (tests/run.sh does)")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    proc, port, web_port = start_web_view([main_job / "walking" / "push_recovery.rrd"], tmp_path)
+    shot = tmp_path / "web.png"
+    try:
+        opts = webdriver.ChromeOptions()
+        opts.binary_location = chromium
+        for a in ("--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                  "--window-size=1280,720", f"--user-data-dir={tmp_path / 'profile'}"):
+            opts.add_argument(a)
+        browser = webdriver.Chrome(service=Service(driver), options=opts)
+        try:
+            browser.get(f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp://127.0.0.1:{port}/proxy")
+            # The 41 MB viewer wasm compiles first: wait until the canvas shows the robot.
+            deadline = time.time() + 180
+            while True:
+                time.sleep(3)
+                browser.save_screenshot(str(shot))
+                try:
+                    assert_scene_drawn(shot)
+                    break
+                except AssertionError:
+                    if time.time() > deadline:
+                        raise
+        finally:
+            browser.quit()
+    finally:
+        stop_view(proc)
