@@ -30,7 +30,8 @@ pub struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Everything: every FMU into OUT/fmu, the study into OUT/study (with its edge runs recorded
-    /// to MCAP and Rerun), the walking co-simulation example into OUT/cosim.
+    /// to MCAP and Rerun), the walking co-simulation example into OUT/cosim, a walking push
+    /// recovery into OUT/walking.
     All(commands::all::AllArgs),
     /// Run the push-recovery study (every model and strategy set over the paper's grid).
     Study(commands::study::StudyCommand),

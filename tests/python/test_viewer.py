@@ -313,3 +313,22 @@ def test_web_viewer_screenshot_in_chromium_shows_the_walking_robot(main_job, tmp
             browser.quit()
     finally:
         stop_view(proc)
+
+
+def test_view_live_shows_every_sample_a_study_publishes(tmp_path):
+    zport = th.free_port()
+    endpoint = f"tcp/127.0.0.1:{zport}"
+    proc, _, _ = start_web_view(["--live", "ipm/live/**", "--listen", endpoint], tmp_path)
+    try:
+        th.wait_for_port(zport, timeout=60)
+        pub = th.run_ipm(["study", "--quiet", "--models", "lipm", "--out", tmp_path / "study", "--publish",
+                          "--run", "live", "--connect", endpoint])
+        sent = int(pub.stdout.split("published run live: ")[1].split(" samples")[0])
+        assert sent > 0
+        time.sleep(2)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+    out = proc.stdout.read()
+    assert proc.returncode == 0, proc.stderr.read()[-2000:]
+    assert f"view: {sent} samples, 2 events shown" in out, out

@@ -241,19 +241,19 @@ impl Viewer {
     }
 }
 
-/// Watches the viewer started by [`Viewer::spawn`]: raises `stop` when it ends (its window
-/// closed), and ends it when `stop` is raised first (Ctrl-C, SIGTERM, the command finishing), so
+/// Watches the viewer started by [`Viewer::spawn`]: raises `closed` when it ends (its window
+/// closed), and ends it when `end` is raised first (Ctrl-C, SIGTERM, the command finishing), so
 /// the viewer never outlives the command that started it. Join the handle to wait for both.
-pub fn watch(mut child: Child, stop: Arc<AtomicBool>) -> JoinHandle<()> {
+pub fn watch(mut child: Child, closed: Arc<AtomicBool>, end: Arc<AtomicBool>) -> JoinHandle<()> {
     std::thread::spawn(move || loop {
         match child.try_wait() {
             Ok(None) => {}
             Ok(Some(_)) | Err(_) => {
-                stop.store(true, Ordering::SeqCst);
+                closed.store(true, Ordering::SeqCst);
                 return;
             }
         }
-        if stop.load(Ordering::SeqCst) {
+        if end.load(Ordering::SeqCst) {
             // Ours to end: this process started it, and `Child` holds its PID.
             let _ = child.kill();
             let _ = child.wait();

@@ -152,6 +152,7 @@ pub fn run_study(out: &Path, args: &StudyArgs) -> Result<study::StudyResults, Bo
         "study ran"
     );
     let files = study::output::write_study(out, &res)?;
+    let figures = ipm_viewer::figures::write_figures(&out.join("figures.rrd"), &files)?;
     for c in &res.combos {
         info!(
             "{:8} {:18} recovered {:3}/{} v_max(x0=0) {:>8} theory {:.4}",
@@ -168,7 +169,7 @@ pub fn run_study(out: &Path, args: &StudyArgs) -> Result<study::StudyResults, Bo
     println!(
         "study: {} runs, {} files in {}",
         res.cases.len(),
-        files.len(),
+        files.len() + usize::from(figures.is_some()),
         out.display()
     );
     Ok(res)

@@ -62,7 +62,7 @@ pub fn run(args: &ViewArgs) -> CliResult {
         println!("view: {}", options.web_url());
     }
     let Some(key_expr) = &args.live else {
-        let watcher = watch(child, stop);
+        let watcher = watch(child, Arc::new(AtomicBool::new(false)), stop);
         return watcher
             .join()
             .map_err(|_| "watching the Rerun viewer failed".into());
@@ -71,11 +71,13 @@ pub fn run(args: &ViewArgs) -> CliResult {
     let listening = viewer.wait_until_listening(&mut child, &options, Duration::from_secs(30));
     // Closing the viewer window ends the session too; the session's end (or a failure to
     // start it) closes the viewer.
-    let watcher = watch(child, Arc::clone(&stop));
+    // The viewer ends after the recorder has sent it everything (not on the signal itself).
+    let end = Arc::new(AtomicBool::new(false));
+    let watcher = watch(child, Arc::clone(&stop), Arc::clone(&end));
     let ran = listening
         .map_err(|e| e.into())
         .and_then(|()| live(args, key_expr, &options.grpc_url(), &stop));
-    stop.store(true, Ordering::SeqCst);
+    end.store(true, Ordering::SeqCst);
     let _ = watcher.join();
     ran
 }
