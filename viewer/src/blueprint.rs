@@ -107,6 +107,6 @@ pub fn recording_layout(units: &[UnitView]) -> Blueprint {
         .with_time_panel(
             TimePanel::new()
                 .with_state(PanelState::Collapsed)
-                .with_timeline(crate::rrd::TIMELINE),
+                .with_timeline(crate::ids::TIMELINE),
         )
 }

@@ -14,7 +14,7 @@ use re_sdk_types::blueprint::components::PanelState;
 
 use ipm::telemetry::TelemetryError;
 
-use crate::rrd::APPLICATION_ID;
+use crate::ids::APPLICATION_ID;
 
 /// The tab a figure goes to, by its file stem, or `None` for files that are not figures.
 fn tab_of(stem: &str) -> Option<&'static str> {

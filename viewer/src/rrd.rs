@@ -32,10 +32,7 @@ use ipm::telemetry::scene::{pose_rows, UnitScene};
 use ipm::telemetry::sink::{create_new_file, Sink};
 use ipm::telemetry::TelemetryError;
 
-/// Timeline of every temporal row.
-pub const TIMELINE: &str = "sim_time";
-/// Application id (a Rerun blueprint applies only to a matching id).
-pub const APPLICATION_ID: &str = "ipm";
+pub use crate::ids::{APPLICATION_ID, TIMELINE};
 /// Rows per plot chunk (at 1 kHz: 8 s of simulation; a checkpoint sends fewer).
 const ROWS_PER_CHUNK: usize = 8192;
 

@@ -11,7 +11,7 @@ use re_sdk_types::datatypes::Quaternion;
 
 use ipm::telemetry::scene::{Ball, Cuboid, Shape};
 
-use crate::rrd::TIMELINE;
+use crate::ids::TIMELINE;
 
 type Columns = Vec<SerializedComponentColumn>;
 
