@@ -92,6 +92,12 @@ fn same_arguments_give_the_same_bytes() {
     assert_eq!(sa.len(), sb.len());
     for ((na, ba), (nb, bb)) in sa.iter().zip(&sb) {
         assert_eq!(na, nb);
+        if na.ends_with(".rrd") {
+            // A Rerun recording carries chunk ids and a start time of its own (figures.rrd);
+            // the figures it holds are the PNGs compared here.
+            assert!(!ba.is_empty() && !bb.is_empty(), "{na} is empty");
+            continue;
+        }
         assert!(ba == bb, "{na} differs between identical runs");
     }
 }

@@ -1,12 +1,11 @@
-//! Recording without Zenoh: a run-loop observer writing straight into sinks, the study's chosen
-//! runs (re-run with that observer) and a co-simulation's result CSV.
+//! Recording without Zenoh: a run-loop observer writing straight into sinks, and the study's
+//! chosen runs (re-run with that observer). The co-simulation master records its runs itself, as
+//! it steps (`ipm_fmu::cosim::Recording`).
 //!
 //! The study records either the bisection's two edge runs of every (model, strategy set), the
 //! last recovered and the first fallen initial velocity at `x0` (the most informative pair:
 //! they bracket the largest recoverable push), or every grid run. Runs are deterministic, so a
 //! re-run reproduces the study's numbers exactly.
-
-use std::path::Path;
 
 use serde::Serialize;
 use serde_json::{json, Map, Value};
@@ -16,7 +15,7 @@ use super::keys::sanitize;
 use super::publisher::{Publisher, PublisherConfig, PublisherStats};
 use super::rows::RowBuffer;
 use super::session::TelemetrySession;
-use super::signals::{model_signals, unit_of, EventDetector};
+use super::signals::{model_signals, EventDetector};
 use super::sink::Sink;
 use super::TelemetryError;
 use crate::models::ModelKind;
@@ -261,102 +260,4 @@ pub fn publish_study(
         }
     }
     Ok(sum)
-}
-
-/// Records a co-simulation result CSV (`time,inst.var,...`): one unit per instance, every
-/// communication point a sample, units looked up in the model variable tables. It runs after
-/// the master (not live), on the CSV the master streamed, reading it line by line.
-pub fn record_cosim_csv(
-    csv: &Path,
-    run_id: &str,
-    sink: &mut dyn Sink,
-) -> Result<u64, TelemetryError> {
-    let bad = |message: String| TelemetryError::Input {
-        path: csv.to_path_buf(),
-        message,
-    };
-    let io = |source| TelemetryError::Io {
-        path: csv.to_path_buf(),
-        source,
-    };
-    // Line by line: the file grows with the run, memory here must not.
-    let file = std::fs::File::open(csv).map_err(io)?;
-    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(file));
-    let first = lines
-        .next()
-        .ok_or_else(|| bad("empty file".into()))?
-        .map_err(io)?;
-    let header: Vec<&str> = first.split(',').collect();
-    if header.first() != Some(&"time") {
-        return Err(bad(format!(
-            "first column is `{}`, expected `time`",
-            header.first().unwrap_or(&"")
-        )));
-    }
-    // Column -> (instance index, signal index within it).
-    let mut instances: Vec<(String, Vec<Signal>, Vec<usize>)> = Vec::new();
-    for (col, name) in header.iter().enumerate().skip(1) {
-        let (inst, var) = name
-            .split_once('.')
-            .ok_or_else(|| bad(format!("column `{name}` is not instance.variable")))?;
-        let pos = match instances.iter().position(|(i, _, _)| i == inst) {
-            Some(p) => p,
-            None => {
-                instances.push((inst.to_string(), Vec::new(), Vec::new()));
-                instances.len() - 1
-            }
-        };
-        instances[pos].1.push(Signal::new(var, unit_of(var)));
-        instances[pos].2.push(col);
-    }
-    let mut rows: Vec<RowBuffer> = instances
-        .iter()
-        .map(|(inst, signals, _)| RowBuffer::new(run_id, &sanitize(inst), signals.clone(), BATCH))
-        .collect();
-    for (inst, signals, _) in &instances {
-        sink.params(&RunParams {
-            run: run_id.into(),
-            unit: sanitize(inst),
-            signals: signals.clone(),
-            params: json!({"source": csv.display().to_string(), "instance": inst}),
-            software: super::software(),
-        })?;
-    }
-    let mut samples = 0;
-    let mut values = Vec::new();
-    for (n, line) in lines.enumerate() {
-        let line = line.map_err(io)?;
-        if line.trim().is_empty() {
-            continue;
-        }
-        let cells: Vec<f64> = line
-            .split(',')
-            .map(|c| c.trim().parse::<f64>().unwrap_or(f64::NAN))
-            .collect();
-        if cells.len() != header.len() {
-            return Err(bad(format!(
-                "line {} has {} cells, the header {}",
-                n + 2,
-                cells.len(),
-                header.len()
-            )));
-        }
-        for ((_, _, cols), buf) in instances.iter().zip(rows.iter_mut()) {
-            values.clear();
-            values.extend(cols.iter().map(|&c| cells[c]));
-            buf.push(cells[0], &values);
-            if buf.is_full() {
-                if let Some(b) = buf.take() {
-                    sink.state(&b)?;
-                }
-            }
-        }
-        samples += 1;
-    }
-    for buf in &mut rows {
-        if let Some(b) = buf.take() {
-            sink.state(&b)?;
-        }
-    }
-    Ok(samples)
 }

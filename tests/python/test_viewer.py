@@ -332,3 +332,23 @@ def test_view_live_shows_every_sample_a_study_publishes(tmp_path):
     out = proc.stdout.read()
     assert proc.returncode == 0, proc.stderr.read()[-2000:]
     assert f"view: {sent} samples, 2 events shown" in out, out
+
+
+def test_the_cosim_is_recorded_live_with_every_output_and_the_robot(main_job):
+    """The master records as it steps: one unit per FMU instance, every output of each (the
+    engine's joints too, which the CSV does not hold), equal to the CSV where both have them."""
+    import csv
+
+    with open(main_job / "cosim" / "walking_lippfm.csv") as f:
+        rows = list(csv.DictReader(f))
+    recorded = th.mcap_samples(main_job / "cosim" / "walking_lippfm.mcap")
+    assert {u for _, u in recorded} == {"engine", "plant_x", "plant_y"}
+    engine = recorded[("walking", "engine")]
+    assert len(engine) == len(rows) == 4001
+    for s, r in zip(engine, rows):
+        assert s["time"] == float(r["time"])
+        assert s["com.x"] == float(r["engine.com.x"]) and s["zmp.y"] == float(r["engine.zmp.y"])
+    assert "joint.left.knee" in engine[0] and "engine.joint.left.knee" not in rows[0]
+    counts, _ = rows_per_entity(main_job / "cosim" / "walking_lippfm.rrd")
+    assert counts["/world/walking/engine/body/joints"] == 401, "one pose per 10 ms of 4 s"
+    assert counts["/world/walking/plant_x/points"] == 401

@@ -8,7 +8,7 @@ use clap::Args;
 use ipm::telemetry::walking_run::WalkingPush;
 use ipm_fmu::cosim::SystemSpec;
 
-use super::cosim::{after_cosim, CosimTelemetryArgs};
+use super::cosim::run_and_record;
 use super::study::{after_study, run_study, StudyArgs, StudyTelemetryArgs};
 use crate::outputs::OutputArgs;
 use crate::CliResult;
@@ -74,16 +74,6 @@ fn run_walking_example(out: &Path) -> CliResult {
         }
     }
     let csv = dir.join("walking_lippfm.csv");
-    let res = ipm_fmu::cosim::run_system(&spec, &csv, &std::env::temp_dir())?;
-    println!(
-        "cosim: {} steps of the walking example in {}",
-        res.steps,
-        res.csv.display()
-    );
-    let recordings = CosimTelemetryArgs {
-        out: OutputArgs::fresh_files(&dir, "walking_lippfm")?,
-        run: Some("walking".into()),
-        ..Default::default()
-    };
-    after_cosim(&recordings, &csv)
+    let recordings = OutputArgs::fresh_files(&dir, "walking_lippfm")?;
+    run_and_record(&spec, &csv, &recordings, "walking", None)
 }

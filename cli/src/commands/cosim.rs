@@ -7,9 +7,8 @@ use std::sync::atomic::AtomicBool;
 
 use clap::Args;
 
-use ipm::telemetry::direct::record_cosim_csv;
 use ipm::telemetry::keys;
-use ipm_fmu::cosim::{CosimError, StreamWiring, SystemSpec};
+use ipm_fmu::cosim::{run_system_recorded, Recording, StreamWiring, SystemSpec};
 
 use crate::outputs::{default_run, stop_flag, OutputArgs};
 use crate::CliResult;
@@ -32,38 +31,54 @@ pub fn run(args: &CosimArgs) -> CliResult {
 }
 
 /// `ipm cosim` with its recordings: SIGINT/SIGTERM end the run cleanly, and the rows of a run
-/// cut short (failure or signal) are recorded like a finished run's before the error is given.
+/// cut short (failure or signal) stay recorded like a finished run's.
 fn cosim_command(system: &Path, out: &Path, telemetry: &CosimTelemetryArgs) -> CliResult {
-    let stream = telemetry.stream()?;
+    let run = telemetry.run_id()?;
     let stop = stop_flag()?;
-    let res = run_cosim(system, out, stream, Some(&stop));
-    let kept = |e: &(dyn Error + 'static)| {
-        e.downcast_ref::<CosimError>()
-            .and_then(|e| e.kept())
-            .is_some()
-    };
-    match &res {
-        Ok(()) => after_cosim(telemetry, out)?,
-        Err(e) if kept(e.as_ref()) => {
-            if let Err(r) = after_cosim(telemetry, out) {
-                eprintln!("error: recording the rows kept: {r}");
-            }
-        }
-        Err(_) => {}
-    }
-    res
+    let mut spec = SystemSpec::read(system)?;
+    spec.stream = telemetry.stream(&run);
+    run_and_record(&spec, out, &telemetry.out, &run, Some(&stop))
 }
 
-fn run_cosim(
-    system: &Path,
-    out: &Path,
-    stream: Option<StreamWiring>,
+/// Runs `spec` with its result CSV at `csv`, recording every communication point as it steps
+/// into the files `recordings` names (run id `run`); prints what was written. A run that failed
+/// before its first communication point leaves no recording behind.
+pub fn run_and_record(
+    spec: &SystemSpec,
+    csv: &Path,
+    recordings: &OutputArgs,
+    run: &str,
     stop: Option<&AtomicBool>,
 ) -> CliResult {
-    let mut spec = SystemSpec::read(system)?;
-    spec.stream = stream;
+    let mut sinks = if recordings.any() {
+        Some(recordings.sinks(run)?)
+    } else {
+        None
+    };
+    let mut recording = sinks.as_mut().map(|s| Recording::new(s, run));
     // The FMUs are extracted below the system's temporary folder (TMPDIR) and removed at the end.
-    let res = ipm_fmu::cosim::run_system_with(&spec, out, &std::env::temp_dir(), stop)?;
+    let res = run_system_recorded(spec, csv, &std::env::temp_dir(), stop, recording.as_mut());
+    let (samples, failed) = recording.map_or((0, None), |r| (r.samples, r.error));
+    if let Some(mut sinks) = sinks {
+        let files = sinks.finish_all();
+        if samples == 0 {
+            // Nothing was recorded: no empty files left behind.
+            for f in files.iter().flatten() {
+                let _ = std::fs::remove_file(f);
+            }
+        } else {
+            for f in files? {
+                println!(
+                    "cosim: recorded {samples} communication points into {}",
+                    f.display()
+                );
+            }
+        }
+        if let Some(e) = failed {
+            eprintln!("error: the recording stopped at {samples} communication points: {e}");
+        }
+    }
+    let res = res?;
     println!(
         "cosim: {} steps to t = {} s, {} columns in {}{}",
         res.steps,
@@ -100,36 +115,18 @@ pub struct CosimTelemetryArgs {
 }
 
 impl CosimTelemetryArgs {
-    /// The wiring `--publish` asks for (`None` without it); checks the run id.
-    pub fn stream(&self) -> Result<Option<StreamWiring>, Box<dyn Error>> {
-        if !self.publish {
-            return Ok(None);
-        }
+    /// The run id (`--run`, else `cosim-<unix time>`), checked.
+    pub fn run_id(&self) -> Result<String, Box<dyn Error>> {
         let run = self.run.clone().unwrap_or_else(|| default_run("cosim"));
         keys::check_chunk("run id", &run)?;
-        Ok(Some(StreamWiring {
-            endpoint: self.publish_to.clone(),
-            run,
-        }))
+        Ok(run)
     }
-}
 
-/// Records a co-simulation's result CSV (of a finished run, or the rows a run cut short kept).
-pub fn after_cosim(args: &CosimTelemetryArgs, csv: &Path) -> CliResult {
-    if !args.out.any() {
-        return Ok(());
+    /// The wiring `--publish` asks for (`None` without it).
+    pub fn stream(&self, run: &str) -> Option<StreamWiring> {
+        self.publish.then(|| StreamWiring {
+            endpoint: self.publish_to.clone(),
+            run: run.to_string(),
+        })
     }
-    let run = args.run.clone().unwrap_or_else(|| default_run("cosim"));
-    keys::check_chunk("run id", &run)?;
-    let mut sinks = args.out.sinks(&run)?;
-    let recorded = record_cosim_csv(csv, &run, &mut sinks);
-    let files = sinks.finish_all();
-    let samples = recorded?;
-    for f in files? {
-        println!(
-            "cosim: recorded {samples} communication points into {}",
-            f.display()
-        );
-    }
-    Ok(())
 }

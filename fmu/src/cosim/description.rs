@@ -28,6 +28,8 @@ pub struct ScalarVariable {
     pub causality: String,
     /// `fixed`, `tunable`, `constant`, `discrete` or `continuous`.
     pub variability: String,
+    /// The unit of a Real (its `unit` attribute; empty without one).
+    pub unit: String,
 }
 
 /// The parsed description.
@@ -129,14 +131,17 @@ impl Description {
                 .ok_or_else(|| {
                     DescriptionError::Missing(format!("variable `{name}`: bad valueReference"))
                 })?;
-            let kind = sv
+            let (kind, unit) = sv
                 .children()
-                .find_map(|c| match c.tag_name().name() {
-                    "Real" => Some(VarKind::Real),
-                    "Integer" | "Enumeration" => Some(VarKind::Integer),
-                    "Boolean" => Some(VarKind::Boolean),
-                    "String" => Some(VarKind::String),
-                    _ => None,
+                .find_map(|c| {
+                    let kind = match c.tag_name().name() {
+                        "Real" => VarKind::Real,
+                        "Integer" | "Enumeration" => VarKind::Integer,
+                        "Boolean" => VarKind::Boolean,
+                        "String" => VarKind::String,
+                        _ => return None,
+                    };
+                    Some((kind, c.attribute("unit").unwrap_or("").to_string()))
                 })
                 .ok_or_else(|| {
                     DescriptionError::Missing(format!("variable `{name}`: no type element"))
@@ -150,6 +155,7 @@ impl Description {
                     .attribute("variability")
                     .unwrap_or("continuous")
                     .to_string(),
+                unit,
             };
             variables.insert(name, var);
         }

@@ -30,6 +30,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::connections::{ConnectionError, SystemSpec};
 use super::description::{ScalarVariable, VarKind};
 use super::importer::{Fmu, ImportError, Instance};
+use ipm::telemetry::format::{RunParams, Signal};
+use ipm::telemetry::keys::sanitize;
+use ipm::telemetry::rows::RowBuffer;
+use ipm::telemetry::sink::Sink;
+use ipm::telemetry::TelemetryError;
 
 /// The most communication steps a run may take: 1e8 is 27 hours of 1 ms steps (and a CSV of
 /// tens of GB). More is a typo in `step` or `stop` (`stop 1e300`, `step 1e-300`), refused
@@ -450,6 +455,137 @@ pub fn run_system(
     run_system_with(spec, out_csv, work, None)
 }
 
+/// Where a run is recorded while it steps: every communication point of every instance, all of
+/// its Real, Integer and Boolean outputs (not only the CSV's columns: a recording draws the
+/// walking robot from its joint outputs), one telemetry unit per instance.
+pub struct Recording<'a> {
+    /// The sink (MCAP and Rerun files, a viewer).
+    pub sink: &'a mut dyn Sink,
+    /// Run id in the recording.
+    pub run: String,
+    /// Communication points recorded.
+    pub samples: u64,
+    /// The first error of the sink: recording stops there, the run and its CSV go on.
+    pub error: Option<TelemetryError>,
+}
+
+impl<'a> Recording<'a> {
+    /// A recording of run `run` into `sink`.
+    pub fn new(sink: &'a mut dyn Sink, run: impl Into<String>) -> Self {
+        Self {
+            sink,
+            run: run.into(),
+            samples: 0,
+            error: None,
+        }
+    }
+}
+
+/// Samples of one instance per batch handed to the sink.
+const RECORD_BATCH: usize = 1000;
+
+/// The rows of a recording in progress: per instance, its outputs and their row buffer.
+struct LiveRows<'r, 'a> {
+    rec: &'r mut Recording<'a>,
+    units: Vec<(Vec<ScalarVariable>, RowBuffer)>,
+    values: Vec<f64>,
+}
+
+impl<'r, 'a> LiveRows<'r, 'a> {
+    fn start(rec: &'r mut Recording<'a>, spec: &SystemSpec, fmus: &BTreeMap<String, Fmu>) -> Self {
+        let mut units = Vec::new();
+        for (name, _) in &spec.fmus {
+            let d = &fmus[name].description;
+            let mut outputs: Vec<ScalarVariable> = d
+                .variables
+                .values()
+                .filter(|v| v.causality == "output" && v.kind != VarKind::String)
+                .cloned()
+                .collect();
+            // In the FMU's own order (its value references), not by name: the COM comes first.
+            outputs.sort_by_key(|v| (v.kind != VarKind::Real, v.vr));
+            let signals: Vec<Signal> = outputs
+                .iter()
+                .map(|v| Signal::new(&v.name, &v.unit))
+                .collect();
+            let unit = sanitize(name);
+            let mut params = serde_json::Map::new();
+            params.insert("instance".into(), name.as_str().into());
+            params.insert(
+                "fmi.model_identifier".into(),
+                d.model_identifier.as_str().into(),
+            );
+            params.insert("fmi.guid".into(), d.guid.as_str().into());
+            params.insert("source".into(), spec.file.as_str().into());
+            for (inst, var, text, _) in &spec.sets {
+                if inst == name {
+                    let value = text
+                        .trim()
+                        .parse::<f64>()
+                        .map_or_else(|_| text.trim_matches('"').into(), serde_json::Value::from);
+                    params.insert(var.clone(), value);
+                }
+            }
+            let announced = rec.sink.params(&RunParams {
+                run: rec.run.clone(),
+                unit: unit.clone(),
+                signals: signals.clone(),
+                params: serde_json::Value::Object(params),
+                software: ipm::telemetry::software(),
+            });
+            if let Err(e) = announced {
+                rec.error.get_or_insert(e);
+            }
+            units.push((
+                outputs,
+                RowBuffer::new(&rec.run, &unit, signals, RECORD_BATCH),
+            ));
+        }
+        Self {
+            rec,
+            units,
+            values: Vec::new(),
+        }
+    }
+
+    /// Records the outputs of every instance at `t`.
+    fn row(&mut self, t: f64, instances: &[(String, Instance)]) -> Result<(), ImportError> {
+        if self.rec.error.is_some() {
+            return Ok(());
+        }
+        for ((outputs, rows), (_, inst)) in self.units.iter_mut().zip(instances) {
+            self.values.clear();
+            for v in outputs.iter() {
+                self.values.push(get(inst, v)?);
+            }
+            rows.push(t, &self.values);
+            if rows.is_full() {
+                if let Some(b) = rows.take() {
+                    if let Err(e) = self.rec.sink.state(&b) {
+                        self.rec.error = Some(e);
+                        return Ok(());
+                    }
+                }
+            }
+        }
+        self.rec.samples += 1;
+        Ok(())
+    }
+
+    /// Hands over what is buffered (however the run ended).
+    fn finish(&mut self) {
+        for (_, rows) in &mut self.units {
+            if let Some(b) = rows.take() {
+                if self.rec.error.is_none() {
+                    if let Err(e) = self.rec.sink.state(&b) {
+                        self.rec.error = Some(e);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// [`run_system`] that also ends, cleanly, when `stop` becomes true (a signal handler sets it):
 /// the instances are terminated, the CSV keeps every row written and the error is
 /// [`CosimError::Stopped`] around [`CosimError::Interrupted`]. Any failure after the first row
@@ -459,6 +595,18 @@ pub fn run_system_with(
     out_csv: &Path,
     work: &Path,
     stop: Option<&AtomicBool>,
+) -> Result<CosimResult, CosimError> {
+    run_system_recorded(spec, out_csv, work, stop, None)
+}
+
+/// [`run_system_with`] that also records the run as it steps into `recording` (see
+/// [`Recording`]): the rows of a run cut short are recorded like a finished run's.
+pub fn run_system_recorded(
+    spec: &SystemSpec,
+    out_csv: &Path,
+    work: &Path,
+    stop: Option<&AtomicBool>,
+    recording: Option<&mut Recording<'_>>,
 ) -> Result<CosimResult, CosimError> {
     let grid = Grid::new(spec)?;
     check_output(spec, out_csv)?;
@@ -618,6 +766,7 @@ pub fn run_system_with(
     header.push('\n');
     csv.write(header.as_bytes())?;
 
+    let mut live = recording.map(|r| LiveRows::start(r, spec, &fmus));
     let mut run = Run {
         spec,
         grid,
@@ -627,7 +776,11 @@ pub fn run_system_with(
         steps: 0,
         stopped_by: None,
     };
-    let outcome = run.go(&mut instances, &mut csv);
+    let outcome = run.go(&mut instances, &mut csv, live.as_mut());
+    if let Some(live) = &mut live {
+        live.finish();
+    }
+    drop(live);
     // The rows written so far reach the file however the run ended.
     let flushed = csv.finish();
     let failed = match &outcome {
@@ -751,6 +904,7 @@ impl<F: Fn() -> bool> Run<'_, F> {
         &mut self,
         instances: &mut [(String, Instance)],
         csv: &mut CsvOut,
+        mut live: Option<&mut LiveRows<'_, '_>>,
     ) -> Result<(), CosimError> {
         let spec = self.spec;
         let call = |line: usize, context: String| {
@@ -788,6 +942,11 @@ impl<F: Fn() -> bool> Run<'_, F> {
             }
             row.push('\n');
             csv.row(t, &row)?;
+            if let Some(live) = live.as_deref_mut() {
+                live.row(t, instances).map_err(|e| {
+                    call(0, format!("reading the outputs to record at t = {t} s"))(e)
+                })?;
+            }
             if self.steps == self.grid.steps() || self.stopped_by.is_some() {
                 return Ok(());
             }

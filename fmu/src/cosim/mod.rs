@@ -11,4 +11,7 @@ pub mod importer;
 pub mod master;
 
 pub use connections::{Connection, ConnectionError, StreamWiring, SystemSpec};
-pub use master::{run_system, run_system_with, CosimError, CosimResult, Grid, MAX_STEPS};
+pub use master::{
+    run_system, run_system_recorded, run_system_with, CosimError, CosimResult, Grid, Recording,
+    MAX_STEPS,
+};
