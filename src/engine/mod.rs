@@ -13,7 +13,7 @@
 //! - [`controller`]: all of the above from a measured state to a plant command;
 //! - [`plant`]: the core balance models per axis, or an external plant;
 //! - [`engine`]: the stepped engine (controller + plant + estimator), [`wire`] its snapshots,
-//!   [`unit`](mod@unit) its variable table.
+//!   [`unit`](mod@unit) its variable table, [`urdf`] its robot for robotics tools.
 //!
 //! Frames and units: world frame x forward, y left, z up, origin on the ground between the feet
 //! at creation; SI units (m, s, rad, N, N m). The core models are sagittal; the engine applies
@@ -35,6 +35,7 @@ pub mod state_machine;
 pub mod support;
 pub mod swing;
 pub mod unit;
+pub mod urdf;
 pub mod wire;
 pub mod zmp;
 

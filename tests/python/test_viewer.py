@@ -352,3 +352,46 @@ def test_the_cosim_is_recorded_live_with_every_output_and_the_robot(main_job):
     counts, _ = rows_per_entity(main_job / "cosim" / "walking_lippfm.rrd")
     assert counts["/world/walking/engine/body/joints"] == 401, "one pose per 10 ms of 4 s"
     assert counts["/world/walking/plant_x/points"] == 401
+
+
+def urdf_ankle(joints, leg, angles):
+    """Ankle position relative to the hip joint by the URDF's chain (origins and axes) for
+    `angles` = (hip roll, hip pitch, knee)."""
+    import numpy as np
+
+    def rot(axis, q):
+        a = np.asarray(axis, float) / np.linalg.norm(axis)
+        k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        return np.eye(3) + math.sin(q) * k + (1 - math.cos(q)) * k @ k
+
+    r, p = np.eye(3), np.zeros(3)
+    for name, q in zip(("hip_roll", "hip_pitch", "knee", "ankle_pitch"), (*angles, 0.0)):
+        origin, axis = joints[f"{leg}_{name}"]
+        p = p + r @ np.asarray(origin if name != "hip_roll" else (0.0, 0.0, 0.0))
+        r = r @ rot(axis, q)
+    return p
+
+
+def test_the_urdf_poses_as_the_engine_does_from_its_joint_outputs(main_job):
+    """robot.urdf beside the recording: five revolute joints per leg, the paper's masses, and
+    its chain posed by the recorded joint angles puts each ankle where the engine's FK does."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(main_job / "walking" / "robot.urdf").getroot()
+    joints = {}
+    for j in root.iter("joint"):
+        if j.get("type") == "revolute":
+            xyz = tuple(map(float, j.find("origin").get("xyz").split()))
+            axis = tuple(map(float, j.find("axis").get("xyz").split()))
+            joints[j.get("name")] = (xyz, axis)
+    assert len(joints) == 10
+    masses = sum(float(m.get("value")) for m in root.iter("mass"))
+    assert masses == pytest.approx(7.0 + 2 * (1.5 + 1.5 + 0.5))
+    samples = th.mcap_samples(main_job / "walking" / "push_recovery.mcap")[("walking", "engine")]
+    thigh = shin = 0.28
+    for s in samples[::250]:
+        for leg in ("left", "right"):
+            roll, pitch, flex = (s[f"joint.{leg}.{j}"] for j in ("hip_roll", "hip_pitch", "knee"))
+            r = thigh * math.cos(pitch) + shin * math.cos(pitch - flex)
+            fk = (thigh * math.sin(pitch) + shin * math.sin(pitch - flex), r * math.sin(roll), -r * math.cos(roll))
+            assert list(urdf_ankle(joints, leg, (roll, pitch, flex))) == pytest.approx(fk, abs=1e-9)

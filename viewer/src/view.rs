@@ -55,8 +55,8 @@ pub enum ViewError {
 /// What the viewer shows.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Source {
-    /// A recording: one of our `.rrd` files (layout included), or an `.mcap` file, which Rerun
-    /// opens with its own MCAP loader.
+    /// A recording: one of our `.rrd` files (layout included), or an `.mcap` file (or the robot's
+    /// `.urdf`), which Rerun opens with its own loader.
     File(PathBuf),
     /// Nothing yet: the viewer's gRPC server waits for a stream (`--rerun-connect`).
     Live,
@@ -148,8 +148,9 @@ fn check_recording(path: &Path) -> Result<(), ViewError> {
         return Err(err("not a regular file"));
     }
     match path.extension().and_then(|e| e.to_str()) {
-        Some("rrd" | "mcap") => Ok(()),
-        _ => Err(err("not a recording: give an .rrd or .mcap file")),
+        // A URDF (the walking robot, out/walking/robot.urdf) opens in Rerun's URDF loader.
+        Some("rrd" | "mcap" | "urdf") => Ok(()),
+        _ => Err(err("not a recording: give an .rrd, .mcap or .urdf file")),
     }
 }
 

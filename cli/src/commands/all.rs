@@ -44,9 +44,19 @@ pub fn run(args: &AllArgs) -> CliResult {
 }
 
 /// The walking engine recovering from a push, recorded directly into
-/// OUT/walking/push_recovery.{mcap,rrd} (the robot in 3D: what `ipm view` shows first).
+/// OUT/walking/push_recovery.{mcap,rrd} (the robot in 3D: what `ipm view` shows first), and its
+/// robot as OUT/walking/robot.urdf.
 fn record_walking_push(dir: &Path) -> CliResult {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    // The robot itself, for Foxglove's 3D panel, RViz or a simulator (the URDF's joints are the
+    // recording's `joint.*` signals).
+    let urdf = dir.join("robot.urdf");
+    let robot = ipm::engine::urdf::robot_urdf(
+        &ipm::params::Params::default(),
+        &ipm::engine::config::EngineConfig::default(),
+    );
+    std::fs::write(&urdf, robot).map_err(|e| format!("cannot write {}: {e}", urdf.display()))?;
+    println!("walking: robot description in {}", urdf.display());
     let recordings = OutputArgs::fresh_files(dir, "push_recovery")?;
     let mut sinks = recordings.sinks("walking")?;
     let push = WalkingPush::default();
