@@ -201,11 +201,50 @@ enum Body {
     },
 }
 
+/// What a walking robot's scene remembers between poses: where its feet landed (kept as
+/// footprints) and where the swing foot went.
+#[derive(Debug, Clone, Default)]
+struct Trail {
+    footprints: Vec<[f64; 3]>,
+    on_ground: [bool; 2],
+    swing: std::collections::VecDeque<[f64; 3]>,
+}
+
+/// Footprints kept (the most recent).
+const MAX_FOOTPRINTS: usize = 200;
+/// Swing-foot positions kept: one second of poses.
+const SWING_PATH_POSES: usize = 100;
+/// Colour of the footprints the robot left, a lighter grey than its feet.
+pub const FOOTPRINT_RGB: [u8; 3] = [225, 225, 225];
+/// Colour of the swing foot's path, gold.
+pub const SWING_RGB: [u8; 3] = [200, 170, 40];
+
+impl Trail {
+    /// Notes an ankle: a foot that reaches the ground leaves a footprint, one in the air
+    /// extends the swing path.
+    fn note(&mut self, side: usize, ankle: [f64; 3], grounded: bool) {
+        if grounded && !self.on_ground[side] {
+            if self.footprints.len() == MAX_FOOTPRINTS {
+                self.footprints.remove(0);
+            }
+            self.footprints.push(ankle);
+        }
+        if !grounded {
+            if self.swing.len() == SWING_PATH_POSES {
+                self.swing.pop_front();
+            }
+            self.swing.push_back(ankle);
+        }
+        self.on_ground[side] = grounded;
+    }
+}
+
 /// How one unit is drawn: its body (a model, or the walking robot) with the parameters of its
 /// announcement, and the columns of its batches.
 #[derive(Debug, Clone)]
 pub struct UnitScene {
     body: Body,
+    trail: Trail,
     /// Heel and toe x relative to the ankle, m.
     foot: (f64, f64),
     /// Foot width, m.
@@ -229,6 +268,7 @@ impl UnitScene {
             };
             return Some(Self {
                 body: Body::Robot { columns, leg },
+                trail: Trail::default(),
                 foot,
                 foot_width: p.foot_width,
             });
@@ -248,6 +288,7 @@ impl UnitScene {
                 model,
                 band,
             },
+            trail: Trail::default(),
             foot,
             foot_width: 2.0 * FOOT_HALF_WIDTH,
         })
@@ -270,12 +311,16 @@ impl UnitScene {
         shapes
     }
 
-    /// The moving parts in row `r` of `b` (a batch of the same unit), always the same parts in
-    /// the same order: the body, the labelled points and the push (no arrow while none acts).
-    pub fn shapes(&self, b: &StateBatch, r: usize) -> Vec<Shape> {
+    /// The moving parts in row `r` of `b` (a batch of the same unit, rows in time order),
+    /// always the same parts in the same order: the body, the labelled points and the push (no
+    /// arrow while none acts); for the robot also its footprints and swing path so far.
+    pub fn shapes(&mut self, b: &StateBatch, r: usize) -> Vec<Shape> {
         match &self.body {
             Body::Model { columns, model, .. } => self.model_shapes(columns, model, b, r),
-            Body::Robot { columns, leg } => self.robot_shapes(columns, leg, b, r),
+            Body::Robot { columns, leg } => {
+                let (columns, leg) = (*columns, *leg);
+                self.robot_shapes(&columns, &leg, b, r)
+            }
         }
     }
 
@@ -361,7 +406,7 @@ impl UnitScene {
     }
 
     fn robot_shapes(
-        &self,
+        &mut self,
         c: &RobotColumns,
         leg: &LegGeometry,
         b: &StateBatch,
@@ -397,7 +442,9 @@ impl UnitScene {
             }
             soles.push(self.sole(ankle, if side == 0 { "left foot" } else { "right foot" }));
             // A foot on the ground (within 1 mm) supports.
-            if ankle[2].abs() < 1e-3 {
+            let grounded = ankle[2].abs() < 1e-3;
+            self.trail.note(side, ankle, grounded);
+            if grounded {
                 support.extend(self.sole_corners(ankle));
             }
         }
@@ -453,7 +500,19 @@ impl UnitScene {
                 vec![([com[0] - vec[0], com[1] - vec[1], com[2]], vec)]
             })
             .unwrap_or_default();
+        let footprints = self
+            .trail
+            .footprints
+            .iter()
+            .map(|&at| Cuboid {
+                rgb: FOOTPRINT_RGB,
+                ..self.sole([at[0], at[1], at[2] - 0.002], "footprint")
+            })
+            .collect();
+        let swing = vec![self.trail.swing.iter().copied().collect()];
         vec![
+            Shape::Boxes("footprints", footprints),
+            Shape::Lines("swing_path", swing, SWING_RGB),
             Shape::Boxes("feet", soles),
             Shape::Lines("support", vec![polygon], BAND_RGB),
             Shape::Lines("body/links", links, BODY_RGB),
@@ -691,7 +750,7 @@ mod tests {
     fn the_points_sit_where_the_signals_say_and_the_push_acts_only_while_it_pushes() {
         let names = ["com.x", "com.z", "zmp", "cp", "cmp", "input.push"];
         let b = batch(&names, &[0.03, 0.45, 0.01, 0.05, 0.02, 40.0]);
-        let scene = UnitScene::new(&b, None).expect("scene");
+        let mut scene = UnitScene::new(&b, None).expect("scene");
         let shapes = scene.shapes(&b, 0);
         let Shape::Balls(_, points) = part(&shapes, "points") else {
             panic!("points are balls")
@@ -725,7 +784,7 @@ mod tests {
     fn the_announced_model_and_strategies_give_its_figure_and_capture_band() {
         let b = batch(&["com.x", "com.z", "flywheel.theta"], &[0.0, 0.45, 0.3]);
         let study_run = announced(json!({"model": "lipm", "strategies": "ankle"}));
-        let lipm = UnitScene::new(&b, Some(&study_run)).expect("scene");
+        let mut lipm = UnitScene::new(&b, Some(&study_run)).expect("scene");
         // The ankle alone holds capture points over the foot: [-ankle_from_heel, toe].
         let p = Params::default();
         assert_eq!(
@@ -733,7 +792,7 @@ mod tests {
             Some((-p.ankle_from_heel, p.foot_length - p.ankle_from_heel))
         );
         let fmu = announced(json!({"fmi.model_identifier": "LIPPFM", "strategy": "ankle+hip"}));
-        let lippfm = UnitScene::new(&b, Some(&fmu)).expect("scene");
+        let mut lippfm = UnitScene::new(&b, Some(&fmu)).expect("scene");
         let Shape::Boxes(_, wheel) = part(&lippfm.shapes(&b, 0), "body/flywheel").clone() else {
             panic!("the flywheel is a box")
         };
@@ -792,5 +851,23 @@ mod tests {
             vec![(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
         );
         assert_eq!(convex_hull(&[(0.0, 0.0)]), vec![(0.0, 0.0)]);
+    }
+
+    #[test]
+    fn a_landed_foot_leaves_a_footprint_and_the_swing_its_path() {
+        let mut trail = Trail::default();
+        // Both feet start on the ground: their footholds are the first two prints.
+        trail.note(0, [0.0, 0.05, 0.0], true);
+        trail.note(1, [0.0, -0.05, 0.0], true);
+        for k in 1..=3 {
+            trail.note(1, [0.05 * f64::from(k), -0.05, 0.02], false);
+        }
+        trail.note(1, [0.2, -0.05, 0.0], true);
+        trail.note(1, [0.2, -0.05, 0.0], true);
+        assert_eq!(
+            trail.footprints,
+            vec![[0.0, 0.05, 0.0], [0.0, -0.05, 0.0], [0.2, -0.05, 0.0]]
+        );
+        assert_eq!(trail.swing.len(), 3);
     }
 }

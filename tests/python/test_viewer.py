@@ -74,7 +74,8 @@ def test_the_walking_recording_holds_every_part_of_the_robot_scene_every_10_ms(m
     base = "/world/walking/engine"
     # 8 s at one pose per 10 ms.
     poses = 800
-    for part in ("feet", "support", "body/links", "body/joints", "body/torso", "points", "push"):
+    for part in ("footprints", "swing_path", "feet", "support", "body/links", "body/joints", "body/torso", "points",
+                 "push"):
         assert counts.get(f"{base}/{part}") == poses, (part, counts.get(f"{base}/{part}"))
     assert counts.get("/events/walking/engine", 0) >= 4, "push start/end and footsteps"
     plots = [e for e in counts if e.startswith("/plots/walking/engine/")]
