@@ -7,7 +7,7 @@ use std::any::Any;
 use std::ffi::c_char;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crate::instance::{Failure, Instance, Outcome, Status};
+use crate::instance::{CallOutcome, Failure, Instance, Status};
 use crate::logger::Level;
 use crate::machine::Call;
 use crate::types::{Fmi2Component, Fmi2Status, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL, FMI2_OK};
@@ -54,7 +54,7 @@ pub unsafe fn instance_ptr(c: Fmi2Component) -> Option<*mut Instance> {
 pub unsafe fn with_instance(
     c: Fmi2Component,
     call: Call,
-    body: impl FnOnce(&mut Instance) -> Outcome,
+    body: impl FnOnce(&mut Instance) -> CallOutcome,
 ) -> Fmi2Status {
     // SAFETY: forwarded contract of this function.
     let Some(ptr) = (unsafe { instance_ptr(c) }) else {

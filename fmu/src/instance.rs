@@ -57,7 +57,7 @@ macro_rules! fail {
 }
 
 /// The result of an FMI operation.
-pub type Outcome = Result<Status, Failure>;
+pub type CallOutcome = Result<Status, Failure>;
 
 /// What `fmi2Instantiate` received, as Rust values.
 pub struct InstantiateArgs<'a> {
@@ -226,7 +226,7 @@ impl Instance {
     }
 
     /// `fmi2SetDebugLogging`: switches the named categories, or all when none are named.
-    pub fn set_debug_logging(&mut self, on: bool, names: &[&[u8]]) -> Outcome {
+    pub fn set_debug_logging(&mut self, on: bool, names: &[&[u8]]) -> CallOutcome {
         let mut categories = Vec::with_capacity(names.len());
         for name in names {
             let category = Category::from_name(name).ok_or_else(|| {
@@ -252,7 +252,7 @@ impl Instance {
         tolerance: Option<f64>,
         start: f64,
         stop: Option<f64>,
-    ) -> Outcome {
+    ) -> CallOutcome {
         if !start.is_finite() {
             return Err(fail!("startTime = {start} is not a finite number"));
         }
@@ -287,7 +287,7 @@ impl Instance {
     }
 
     /// `fmi2EnterInitializationMode`.
-    pub fn enter_initialization_mode(&mut self) -> Outcome {
+    pub fn enter_initialization_mode(&mut self) -> CallOutcome {
         self.scratch_is = Scratch::Stale;
         self.run.machine = Machine::InitializationMode;
         self.run.dirty = true;
@@ -346,7 +346,7 @@ impl Instance {
 
     /// `fmi2ExitInitializationMode`: builds the simulator from the values set (the only build
     /// of the run), so every output is consistent.
-    pub fn exit_initialization_mode(&mut self) -> Outcome {
+    pub fn exit_initialization_mode(&mut self) -> CallOutcome {
         if self.scratch_is == Scratch::Built {
             // Outputs were read since the last write: the scratch copy is exactly the unit
             // built from the values set now; take it instead of building the same again.
@@ -444,7 +444,7 @@ impl Instance {
     }
 
     /// `fmi2Terminate`.
-    pub fn terminate(&mut self) -> Outcome {
+    pub fn terminate(&mut self) -> CallOutcome {
         self.run.machine = Machine::Terminated;
         self.trace(|| format!("fmi2Terminate at t = {} s", self.run.time));
         self.stop_telemetry("fmi2Terminate");
@@ -452,7 +452,7 @@ impl Instance {
     }
 
     /// `fmi2Reset`: back to the state right after instantiation (telemetry closed and off).
-    pub fn reset(&mut self) -> Outcome {
+    pub fn reset(&mut self) -> CallOutcome {
         self.stop_telemetry("fmi2Reset");
         self.telemetry = TelemetrySettings::default();
         self.scratch_is = Scratch::Stale;
@@ -462,7 +462,7 @@ impl Instance {
     }
 
     /// `fmi2GetReal`.
-    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Outcome {
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> CallOutcome {
         let scratch = self.prepare_outputs(VarType::Real, vrs)?;
         let unit = self.reader(scratch);
         if !vrs
@@ -493,7 +493,7 @@ impl Instance {
     }
 
     /// `fmi2GetInteger`.
-    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Outcome {
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> CallOutcome {
         let scratch = self.prepare_outputs(VarType::Integer, vrs)?;
         let unit = self.reader(scratch);
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
@@ -503,7 +503,7 @@ impl Instance {
     }
 
     /// `fmi2GetBoolean`.
-    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Outcome {
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> CallOutcome {
         let scratch = self.prepare_outputs(VarType::Boolean, vrs)?;
         let unit = self.reader(scratch);
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
@@ -516,7 +516,7 @@ impl Instance {
     }
 
     /// `fmi2GetString`: the pointers stay valid until the next call on this instance.
-    pub fn get_string(&mut self, vrs: &[u32], out: &mut [*const c_char]) -> Outcome {
+    pub fn get_string(&mut self, vrs: &[u32], out: &mut [*const c_char]) -> CallOutcome {
         let scratch = self.prepare_outputs(VarType::String, vrs)?;
         self.strings.clear();
         // The fields, not `reader`: `strings` is written while the unit is borrowed.
@@ -548,7 +548,7 @@ impl Instance {
     }
 
     /// `fmi2SetReal`.
-    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Outcome {
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> CallOutcome {
         let initialized = self.run.machine.initialized();
         for (vr, v) in vrs.iter().zip(values) {
             match telemetry_field(VarType::Real, *vr) {
@@ -568,7 +568,7 @@ impl Instance {
     }
 
     /// `fmi2SetInteger`.
-    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
+    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> CallOutcome {
         let initialized = self.run.machine.initialized();
         for (vr, v) in vrs.iter().zip(values) {
             // Before the write: a failed write may have changed part of the batch.
@@ -579,7 +579,7 @@ impl Instance {
     }
 
     /// `fmi2SetBoolean`: any non-zero `fmi2Boolean` is true.
-    pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> CallOutcome {
         let initialized = self.run.machine.initialized();
         for (vr, v) in vrs.iter().zip(values) {
             match telemetry_field(VarType::Boolean, *vr) {
@@ -597,7 +597,7 @@ impl Instance {
     }
 
     /// `fmi2SetString` (the texts are copied).
-    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Outcome {
+    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> CallOutcome {
         let initialized = self.run.machine.initialized();
         for (vr, v) in vrs.iter().zip(values) {
             match telemetry_field(VarType::String, *vr) {
@@ -619,7 +619,7 @@ impl Instance {
     /// `fmi2DoStep`: advances the unit exactly over `[t, t + h]`. A fall with `stop_on_fall`,
     /// or a state that is no longer finite, ends the step at the instant of the fall with
     /// `fmi2Discard`. Allocation-free unless it logs.
-    pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
+    pub fn do_step(&mut self, t: f64, h: f64) -> CallOutcome {
         if !valid_step(h) {
             return Err(fail!(
                 "communication step size h = {h} s must be a positive finite number"
@@ -724,7 +724,7 @@ impl Instance {
 
     /// `fmi2SetFMUstate`: restores the run (life-cycle state, clocks, configuration,
     /// inputs, simulator), not the identity or the logger settings.
-    pub fn set_fmu_state(&mut self, handle: usize) -> Outcome {
+    pub fn set_fmu_state(&mut self, handle: usize) -> CallOutcome {
         let snapshot = self
             .snapshots
             .get(handle)
@@ -735,7 +735,7 @@ impl Instance {
     }
 
     /// `fmi2FreeFMUstate` (`handle == 0` is a no-op).
-    pub fn free_fmu_state(&mut self, handle: usize) -> Outcome {
+    pub fn free_fmu_state(&mut self, handle: usize) -> CallOutcome {
         if handle == 0 || self.snapshots.remove(handle) {
             Ok(Status::Ok)
         } else {

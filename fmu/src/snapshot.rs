@@ -79,7 +79,7 @@ impl Clone for RunState {
 
 /// One FMU state, owned by the instance that made it.
 #[derive(Debug)]
-pub struct Snapshot {
+pub struct SavedState {
     /// The captured run.
     pub run: RunState,
 }
@@ -89,25 +89,25 @@ pub struct Snapshot {
 pub struct Snapshots {
     // Boxed on purpose: each snapshot's address is its handle and must not move as the Vec grows.
     #[allow(clippy::vec_box)]
-    items: Vec<Box<Snapshot>>,
+    items: Vec<Box<SavedState>>,
 }
 
 impl Snapshots {
     /// The opaque handle of a snapshot: its address.
-    fn handle_of(s: &Snapshot) -> usize {
-        s as *const Snapshot as usize
+    fn handle_of(s: &SavedState) -> usize {
+        s as *const SavedState as usize
     }
 
     /// Stores a new snapshot and returns its handle.
     pub fn add(&mut self, run: RunState) -> usize {
-        let boxed = Box::new(Snapshot { run });
+        let boxed = Box::new(SavedState { run });
         let handle = Self::handle_of(&boxed);
         self.items.push(boxed);
         handle
     }
 
     /// The snapshot behind `handle`, if this instance made it and has not freed it.
-    pub fn get_mut(&mut self, handle: usize) -> Option<&mut Snapshot> {
+    pub fn get_mut(&mut self, handle: usize) -> Option<&mut SavedState> {
         self.items
             .iter_mut()
             .find(|s| Self::handle_of(s) == handle)
@@ -115,7 +115,7 @@ impl Snapshots {
     }
 
     /// The snapshot behind `handle` (read only).
-    pub fn get(&self, handle: usize) -> Option<&Snapshot> {
+    pub fn get(&self, handle: usize) -> Option<&SavedState> {
         self.items
             .iter()
             .find(|s| Self::handle_of(s) == handle)

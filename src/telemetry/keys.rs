@@ -9,7 +9,7 @@ pub const ROOT: &str = "ipm";
 
 /// Which stream of a unit a key names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Stream {
+pub enum StreamKind {
     /// State batches.
     State,
     /// Events.
@@ -18,13 +18,13 @@ pub enum Stream {
     Params,
 }
 
-impl Stream {
+impl StreamKind {
     /// The last key chunk.
     pub fn as_str(self) -> &'static str {
         match self {
-            Stream::State => "state",
-            Stream::Event => "event",
-            Stream::Params => "params",
+            StreamKind::State => "state",
+            StreamKind::Event => "event",
+            StreamKind::Params => "params",
         }
     }
 }
@@ -58,21 +58,21 @@ pub fn sanitize(value: &str) -> String {
 }
 
 /// The key of one stream of one unit.
-pub fn key(run: &str, unit: &str, stream: Stream) -> String {
+pub fn key(run: &str, unit: &str, stream: StreamKind) -> String {
     format!("{ROOT}/{run}/{unit}/{}", stream.as_str())
 }
 
 /// Splits a key into run, unit and stream; `None` for keys outside the key space.
-pub fn parse(key: &str) -> Option<(&str, &str, Stream)> {
+pub fn parse(key: &str) -> Option<(&str, &str, StreamKind)> {
     let mut parts = key.split('/');
     let (root, run, unit, stream) = (parts.next()?, parts.next()?, parts.next()?, parts.next()?);
     if root != ROOT || parts.next().is_some() || run.is_empty() || unit.is_empty() {
         return None;
     }
     let stream = match stream {
-        "state" => Stream::State,
-        "event" => Stream::Event,
-        "params" => Stream::Params,
+        "state" => StreamKind::State,
+        "event" => StreamKind::Event,
+        "params" => StreamKind::Params,
         _ => return None,
     };
     Some((run, unit, stream))
@@ -84,9 +84,9 @@ mod tests {
 
     #[test]
     fn keys_round_trip_and_reject_foreign_keys() {
-        let k = key("run1", "lipm", Stream::State);
+        let k = key("run1", "lipm", StreamKind::State);
         assert_eq!(k, "ipm/run1/lipm/state");
-        assert_eq!(parse(&k), Some(("run1", "lipm", Stream::State)));
+        assert_eq!(parse(&k), Some(("run1", "lipm", StreamKind::State)));
         assert_eq!(parse("ipm/run1/lipm/other"), None);
         assert_eq!(parse("other/run1/lipm/state"), None);
         assert_eq!(parse("ipm/run1/lipm/state/extra"), None);

@@ -28,7 +28,7 @@ use foxglove::schemas::{Log, SceneUpdate};
 
 use super::format::{signal_groups, time_nanos, Event, EventKind, RunParams, Signal, StateBatch};
 use super::foxglove_msgs::{encode, event_log, scene_update, schema};
-use super::keys::{key, Stream};
+use super::keys::{key, StreamKind};
 use super::mcap_writer::McapWriter;
 use super::protobuf::FlatMessage;
 use super::scene::{pose_rows, UnitScene};
@@ -273,7 +273,7 @@ impl<W: Write> McapSink<W> {
                     serde_json::to_string(&units).unwrap_or_default(),
                 ),
             ]);
-            let topic = format!("{}/{group}", key(&b.run, &b.unit, Stream::State));
+            let topic = format!("{}/{group}", key(&b.run, &b.unit, StreamKind::State));
             let w = self.writer()?;
             let sid = w.add_schema(&message.full_name, "protobuf", &message.descriptor_set());
             let id = w
@@ -350,7 +350,7 @@ impl<W: Write> Sink for McapSink<W> {
         let (id, log_id) = match self.events.get(&k) {
             Some(ids) => *ids,
             None => {
-                let topic = key(&e.run, &e.unit, Stream::Event);
+                let topic = key(&e.run, &e.unit, StreamKind::Event);
                 let meta = BTreeMap::from([
                     ("run".to_string(), e.run.clone()),
                     ("unit".to_string(), e.unit.clone()),

@@ -20,7 +20,7 @@ use zenoh::Wait;
 use super::format::{
     encode_event, encode_params, encode_state, Event, EventKind, RunParams, Signal,
 };
-use super::keys::{check_chunk, key, Stream};
+use super::keys::{check_chunk, key, StreamKind};
 use super::rows::{RowBlock, RowBuffer};
 use super::session::{Role, TelemetrySession, ZenohOptions};
 use super::signals::EventDetector;
@@ -143,7 +143,7 @@ impl Publisher {
             move |e: zenoh::Error| TelemetryError::Zenoh(format!("{what}: {e}"))
         };
         let (run, unit) = (config.run.as_str(), config.unit.as_str());
-        let state_key = key(run, unit, Stream::State);
+        let state_key = key(run, unit, StreamKind::State);
         let declare = |k: String| {
             z.declare_publisher(k.clone())
                 .congestion_control(CongestionControl::Block)
@@ -151,8 +151,8 @@ impl Publisher {
                 .map_err(zerr(&format!("declaring a publisher on {k}")))
         };
         let state = declare(state_key.clone())?;
-        let events = declare(key(run, unit, Stream::Event))?;
-        let params_key = key(run, unit, Stream::Params);
+        let events = declare(key(run, unit, StreamKind::Event))?;
+        let params_key = key(run, unit, StreamKind::Params);
         let announce = encode_params(&RunParams {
             run: run.to_string(),
             unit: unit.to_string(),

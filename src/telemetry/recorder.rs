@@ -19,7 +19,7 @@ use serde::Serialize;
 use zenoh::Wait;
 
 use super::format::{decode, Message};
-use super::keys::{self, Stream};
+use super::keys::{self, StreamKind};
 use super::session::{Role, TelemetrySession, ZenohOptions};
 use super::sink::{Sink, Sinks};
 use super::TelemetryError;
@@ -112,9 +112,9 @@ impl Ingest {
         let (mrun, munit) = msg.origin();
         let kind_ok = matches!(
             (&msg, stream),
-            (Message::State(_), Stream::State)
-                | (Message::Event(_), Stream::Event)
-                | (Message::Params(_), Stream::Params)
+            (Message::State(_), StreamKind::State)
+                | (Message::Event(_), StreamKind::Event)
+                | (Message::Params(_), StreamKind::Params)
         );
         if mrun != run || munit != unit || !kind_ok {
             let why = format!(
@@ -246,7 +246,7 @@ impl Recorder {
     }
 
     fn ask_params(&self, run: &str, unit: &str) {
-        let key = keys::key(run, unit, Stream::Params);
+        let key = keys::key(run, unit, StreamKind::Params);
         let tx = self.tx.clone();
         let asked = self
             .session

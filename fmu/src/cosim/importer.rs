@@ -23,7 +23,7 @@ use super::description::{Description, DescriptionError};
 
 /// FMI 2.0 status codes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Status {
+pub enum FmiStatus {
     /// fmi2OK.
     Ok,
     /// fmi2Warning.
@@ -38,21 +38,21 @@ pub enum Status {
     Other(c_int),
 }
 
-impl Status {
+impl FmiStatus {
     fn from_c(code: c_int) -> Self {
         match code {
-            0 => Status::Ok,
-            1 => Status::Warning,
-            2 => Status::Discard,
-            3 => Status::Error,
-            4 => Status::Fatal,
-            c => Status::Other(c),
+            0 => FmiStatus::Ok,
+            1 => FmiStatus::Warning,
+            2 => FmiStatus::Discard,
+            3 => FmiStatus::Error,
+            4 => FmiStatus::Fatal,
+            c => FmiStatus::Other(c),
         }
     }
 
     /// OK or Warning.
     pub fn is_ok(self) -> bool {
-        matches!(self, Status::Ok | Status::Warning)
+        matches!(self, FmiStatus::Ok | FmiStatus::Warning)
     }
 }
 
@@ -96,19 +96,19 @@ pub enum ImportError {
     /// An FMI call did not return OK.
     #[error("{instance}: {function} returned {status:?}{}", because(.reason))]
     Call {
-        /// Instance name.
+        /// FmuInstance name.
         instance: String,
         /// Function name.
         function: &'static str,
-        /// Status.
-        status: Status,
+        /// FmiStatus.
+        status: FmiStatus,
         /// What the FMU logged with a non-OK status during the call (empty if nothing).
         reason: String,
     },
     /// fmi2Instantiate returned NULL.
     #[error("{instance}: fmi2Instantiate failed (NULL){}", because(.reason))]
     Instantiate {
-        /// Instance name.
+        /// FmuInstance name.
         instance: String,
         /// What the FMU logged with a non-OK status during the call (empty if nothing).
         reason: String,
@@ -252,7 +252,7 @@ unsafe extern "C" fn log_message(
     };
     let fmt = text(format);
     let message = if fmt == "%s" { text(arg) } else { fmt };
-    let status = Status::from_c(status);
+    let status = FmiStatus::from_c(status);
     let line = format!("[{}] {}: {}", text(instance), text(category), message);
     if status.is_ok() {
         tracing::debug!("{line}");
@@ -260,8 +260,8 @@ unsafe extern "C" fn log_message(
         tracing::warn!(?status, "{line}");
         if !env.is_null() {
             // SAFETY: `env` is the componentEnvironment the master passed to fmi2Instantiate: a
-            // `CallLog` boxed in the `Instance` (or in `instantiate` while it runs), which
-            // outlives the component (it is freed in `Instance::drop` before the box).
+            // `CallLog` boxed in the `FmuInstance` (or in `instantiate` while it runs), which
+            // outlives the component (it is freed in `FmuInstance::drop` before the box).
             unsafe { &*(env as *const CallLog) }.push(&message);
         }
     }
@@ -388,7 +388,7 @@ impl Fmu {
     }
 
     /// Instantiates a Co-Simulation instance named `name`.
-    pub fn instantiate(&self, name: &str) -> Result<Instance<'_>, ImportError> {
+    pub fn instantiate(&self, name: &str) -> Result<FmuInstance<'_>, ImportError> {
         let cname = CString::new(name).map_err(|_| ImportError::Nul(name.into()))?;
         let guid = CString::new(self.description.guid.clone())
             .map_err(|_| ImportError::Nul(self.description.guid.clone()))?;
@@ -403,7 +403,7 @@ impl Fmu {
             component_environment: &*log as *const CallLog as *mut c_void,
         });
         // SAFETY: every pointer argument is a valid NUL-terminated string or the callbacks struct;
-        // it and the log it points to are boxed and kept alive in the returned Instance for as
+        // it and the log it points to are boxed and kept alive in the returned FmuInstance for as
         // long as the component.
         let c = unsafe {
             (self.fns.instantiate)(
@@ -422,7 +422,7 @@ impl Fmu {
                 reason: log.take(),
             });
         }
-        Ok(Instance {
+        Ok(FmuInstance {
             fmu: self,
             c,
             name: name.into(),
@@ -703,24 +703,24 @@ fn elf_problem(path: &Path) -> Result<(), String> {
 }
 
 /// A live FMU instance; freed on drop.
-pub struct Instance<'a> {
+pub struct FmuInstance<'a> {
     fmu: &'a Fmu,
     c: Component,
-    /// Instance name.
+    /// FmuInstance name.
     pub name: String,
     _callbacks: Box<CallbackFunctions>,
     // Dropped after `Drop::drop` has freed the component, which may log until then.
     log: Box<CallLog>,
 }
 
-impl Instance<'_> {
+impl FmuInstance<'_> {
     /// Forgets what was logged before the call about to be made, so a failure's reason is its
     /// own.
     fn begin(&self) {
         self.log.clear();
     }
 
-    fn failed(&self, function: &'static str, status: Status) -> ImportError {
+    fn failed(&self, function: &'static str, status: FmiStatus) -> ImportError {
         ImportError::Call {
             instance: self.name.clone(),
             function,
@@ -729,17 +729,17 @@ impl Instance<'_> {
         }
     }
 
-    fn check(&self, function: &'static str, code: c_int) -> Result<Status, ImportError> {
-        let status = Status::from_c(code);
+    fn check(&self, function: &'static str, code: c_int) -> Result<FmiStatus, ImportError> {
+        let status = FmiStatus::from_c(code);
         match status {
-            Status::Ok | Status::Warning | Status::Discard => Ok(status),
+            FmiStatus::Ok | FmiStatus::Warning | FmiStatus::Discard => Ok(status),
             _ => Err(self.failed(function, status)),
         }
     }
 
     fn ok(&self, function: &'static str, code: c_int) -> Result<(), ImportError> {
         match self.check(function, code)? {
-            Status::Discard => Err(self.failed(function, Status::Discard)),
+            FmiStatus::Discard => Err(self.failed(function, FmiStatus::Discard)),
             _ => Ok(()),
         }
     }
@@ -776,7 +776,7 @@ impl Instance<'_> {
         self.begin();
         // SAFETY: `self.c` is a live component of this FMU.
         let code = unsafe { (self.fmu.fns.do_step)(self.c, t, h, 1) };
-        Ok(self.check("fmi2DoStep", code)? != Status::Discard)
+        Ok(self.check("fmi2DoStep", code)? != FmiStatus::Discard)
     }
 
     /// fmi2GetReal for one reference.
@@ -850,7 +850,7 @@ impl Instance<'_> {
     }
 }
 
-impl Drop for Instance<'_> {
+impl Drop for FmuInstance<'_> {
     fn drop(&mut self) {
         // SAFETY: `self.c` is live and freed exactly once, here; FMI allows freeing from any state.
         unsafe { (self.fmu.fns.free_instance)(self.c) }

@@ -29,7 +29,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::connections::{ConnectionError, SystemSpec};
 use super::description::{ScalarVariable, VarKind};
-use super::importer::{Fmu, ImportError, Instance};
+use super::importer::{Fmu, FmuInstance, ImportError};
 use ipm::telemetry::format::{RunParams, Signal};
 use ipm::telemetry::keys::sanitize;
 use ipm::telemetry::rows::RowBuffer;
@@ -171,7 +171,7 @@ pub struct CosimResult {
 /// The communication points of a run: `whole` steps of `step` from `start`, then, when
 /// `stop - start` is not a whole number of steps, one shorter step that ends on `stop`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Grid {
+pub struct StepGrid {
     /// Start time, s.
     pub start: f64,
     /// Communication step, s.
@@ -194,7 +194,7 @@ fn num(x: f64) -> String {
     }
 }
 
-impl Grid {
+impl StepGrid {
     /// The grid of `spec`, or why it is not a run to take.
     pub fn new(spec: &SystemSpec) -> Result<Self, CosimError> {
         let (start, step, stop) = (spec.start, spec.step, spec.stop);
@@ -300,7 +300,7 @@ fn lookup<'a>(
     })
 }
 
-fn get(inst: &Instance, v: &ScalarVariable) -> Result<f64, ImportError> {
+fn get(inst: &FmuInstance, v: &ScalarVariable) -> Result<f64, ImportError> {
     match v.kind {
         VarKind::Real => inst.get_real(v.vr),
         VarKind::Integer => inst.get_integer(v.vr).map(f64::from),
@@ -309,7 +309,7 @@ fn get(inst: &Instance, v: &ScalarVariable) -> Result<f64, ImportError> {
     }
 }
 
-fn set(inst: &mut Instance, v: &ScalarVariable, value: f64) -> Result<(), ImportError> {
+fn set(inst: &mut FmuInstance, v: &ScalarVariable, value: f64) -> Result<(), ImportError> {
     match v.kind {
         VarKind::Real => inst.set_real(v.vr, value),
         VarKind::Integer => inst.set_integer(v.vr, value as i32),
@@ -321,7 +321,7 @@ fn set(inst: &mut Instance, v: &ScalarVariable, value: f64) -> Result<(), Import
 /// Sets `v` from the text of a `set` statement (or of `--publish`'s wiring, line 0).
 fn set_text(
     spec: &SystemSpec,
-    inst: &mut Instance,
+    inst: &mut FmuInstance,
     v: &ScalarVariable,
     text: &str,
     line: usize,
@@ -549,7 +549,7 @@ impl<'r, 'a> LiveRows<'r, 'a> {
     }
 
     /// Records the outputs of every instance at `t`.
-    fn row(&mut self, t: f64, instances: &[(String, Instance)]) -> Result<(), ImportError> {
+    fn row(&mut self, t: f64, instances: &[(String, FmuInstance)]) -> Result<(), ImportError> {
         if self.rec.error.is_some() {
             return Ok(());
         }
@@ -608,7 +608,7 @@ pub fn run_system_recorded(
     stop: Option<&AtomicBool>,
     recording: Option<&mut Recording<'_>>,
 ) -> Result<CosimResult, CosimError> {
-    let grid = Grid::new(spec)?;
+    let grid = StepGrid::new(spec)?;
     check_output(spec, out_csv)?;
     let stopped = || stop.is_some_and(|s| s.load(Ordering::SeqCst));
     let fmu_line = |i: usize| spec.fmu_lines.get(i).copied().unwrap_or(0);
@@ -658,7 +658,7 @@ pub fn run_system_recorded(
             }
         }
     }
-    let mut instances: Vec<(String, Instance)> = Vec::new();
+    let mut instances: Vec<(String, FmuInstance)> = Vec::new();
     for (i, (name, _)) in spec.fmus.iter().enumerate() {
         let inst = fmus[name]
             .instantiate(name)
@@ -891,7 +891,7 @@ impl CsvOut {
 /// The stepping loop's state.
 struct Run<'a, F: Fn() -> bool> {
     spec: &'a SystemSpec,
-    grid: Grid,
+    grid: StepGrid,
     links: &'a [Link],
     record: &'a [(usize, ScalarVariable, usize)],
     stop: &'a F,
@@ -902,7 +902,7 @@ struct Run<'a, F: Fn() -> bool> {
 impl<F: Fn() -> bool> Run<'_, F> {
     fn go(
         &mut self,
-        instances: &mut [(String, Instance)],
+        instances: &mut [(String, FmuInstance)],
         csv: &mut CsvOut,
         mut live: Option<&mut LiveRows<'_, '_>>,
     ) -> Result<(), CosimError> {

@@ -12,6 +12,6 @@ pub mod master;
 
 pub use connections::{Connection, ConnectionError, StreamWiring, SystemSpec};
 pub use master::{
-    run_system, run_system_recorded, run_system_with, CosimError, CosimResult, Grid, Recording,
+    run_system, run_system_recorded, run_system_with, CosimError, CosimResult, Recording, StepGrid,
     MAX_STEPS,
 };
