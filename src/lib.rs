@@ -24,4 +24,5 @@ pub mod strategy;
 pub mod study;
 #[cfg(feature = "telemetry-publish")]
 pub mod telemetry;
+pub mod text;
 pub mod unit;

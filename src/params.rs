@@ -13,7 +13,7 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ParamError {
     /// A value outside its documented range (or not finite).
-    #[error("parameter `{name}` = {value} is invalid: {allowed}")]
+    #[error("parameter `{name}` = {} is invalid: {allowed}", crate::text::number(*.value))]
     OutOfRange {
         /// Parameter name as in [`PARAMS`].
         name: &'static str,
@@ -87,7 +87,9 @@ impl ParamSpec {
             value,
             allowed: format!(
                 "must be a finite number with {} {op} value <= {} {}",
-                self.min, self.max, self.unit
+                crate::text::number(self.min),
+                crate::text::number(self.max),
+                self.unit
             ),
         })
     }

@@ -131,7 +131,10 @@ impl Monitor {
 
 /// An input that is not a finite number.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("input `{name}` = {value} is not a finite number")]
+#[error(
+    "input `{name}` = {} is not a finite number",
+    crate::text::number(*.value)
+)]
 pub struct InputError {
     /// Input name.
     pub name: &'static str,

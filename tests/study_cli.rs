@@ -299,3 +299,21 @@ fn fmu_into_a_file_says_it_cannot_write_the_fmus() {
     );
     assert_eq!(fs::read(&file).unwrap(), b"x");
 }
+
+#[test]
+fn huge_numbers_in_messages_read_as_people_write_them() {
+    // Three hundred digits (or -inf) once stood where the value given was -1e300.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    for (args, shown) in [
+        (vec!["--param", "robot.zc=-1e300"], "`robot.zc` = -1e300 is invalid"),
+        (vec!["--x0-min", "-1e300"], "would have 5e301 points"),
+        (vec!["--x0-step", "1e-300"], "would have 4e299 points"),
+    ] {
+        let o = ipm(&[&["study", "--quiet", "--out", out][..], &args[..]].concat());
+        assert_eq!(o.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(shown), "{args:?}: {err}");
+        assert!(!err.contains("000000000000"), "{args:?}: {err}");
+    }
+}

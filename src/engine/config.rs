@@ -126,7 +126,10 @@ impl Default for EngineConfig {
 
 /// A configuration value out of range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("engine setting `{name}` = {value} is invalid: {allowed}")]
+#[error(
+    "engine setting `{name}` = {} is invalid: {allowed}",
+    crate::text::number(*.value)
+)]
 pub struct ConfigError {
     /// Setting name.
     pub name: &'static str,

@@ -18,7 +18,10 @@ pub enum EngineError {
     #[error(transparent)]
     Preview(#[from] PreviewError),
     /// A non-finite input; it was ignored.
-    #[error("input `{name}` = {value} is not a finite number; ignored")]
+    #[error(
+        "input `{name}` = {} is not a finite number; ignored",
+        crate::text::number(*.value)
+    )]
     NotFinite {
         /// Input name.
         name: &'static str,

@@ -6,7 +6,10 @@ use serde::Serialize;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GridError {
     /// Step not positive or not finite.
-    #[error("grid step for {axis} must be a positive finite number, got {step}")]
+    #[error(
+        "grid step for {axis} must be a positive finite number, got {}",
+        crate::text::number(*.step)
+    )]
     Step {
         /// Axis name.
         axis: &'static str,
@@ -14,7 +17,11 @@ pub enum GridError {
         step: f64,
     },
     /// Bounds not finite or reversed.
-    #[error("grid bounds for {axis} must be finite with min <= max, got [{min}, {max}]")]
+    #[error(
+        "grid bounds for {axis} must be finite with min <= max, got [{}, {}]",
+        crate::text::number(*.min),
+        crate::text::number(*.max)
+    )]
     Bounds {
         /// Axis name.
         axis: &'static str,
@@ -24,7 +31,10 @@ pub enum GridError {
         max: f64,
     },
     /// More points than a study should hold.
-    #[error("grid axis {axis} would have {count} points (at most 100000)")]
+    #[error(
+        "grid axis {axis} would have {} points (at most 100000)",
+        crate::text::number(*.count)
+    )]
     TooLarge {
         /// Axis name.
         axis: &'static str,

@@ -38,7 +38,12 @@ pub enum UnitError {
         allowed: Cow<'static, str>,
     },
     /// A bad initial condition.
-    #[error("initial condition `{name}` = {value} is invalid: must be a finite number in [{min}, {max}]")]
+    #[error(
+        "initial condition `{name}` = {} is invalid: must be a finite number in [{}, {}]",
+        crate::text::number(*.value),
+        crate::text::number(*.min),
+        crate::text::number(*.max)
+    )]
     Initial {
         /// Name.
         name: &'static str,

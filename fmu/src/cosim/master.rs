@@ -187,11 +187,7 @@ pub struct StepGrid {
 /// `x` as a person reads it: plain decimals in the usual range, exponent notation outside it
 /// (`1e300`, not three hundred digits).
 fn num(x: f64) -> String {
-    if x == 0.0 || (1e-4..1e9).contains(&x.abs()) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
+    ipm::text::number(x)
 }
 
 impl StepGrid {
