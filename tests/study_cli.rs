@@ -306,7 +306,10 @@ fn huge_numbers_in_messages_read_as_people_write_them() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
     for (args, shown) in [
-        (vec!["--param", "robot.zc=-1e300"], "`robot.zc` = -1e300 is invalid"),
+        (
+            vec!["--param", "robot.zc=-1e300"],
+            "`robot.zc` = -1e300 is invalid",
+        ),
         (vec!["--x0-min", "-1e300"], "would have 5e301 points"),
         (vec!["--x0-step", "1e-300"], "would have 4e299 points"),
     ] {
