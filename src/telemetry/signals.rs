@@ -59,16 +59,6 @@ pub fn model_signals(kind: ModelKind) -> Vec<Signal> {
         .collect()
 }
 
-/// The unit of a signal name in any model's variable table (for streams that carry names
-/// only, such as a co-simulation CSV); empty if no table has it.
-pub fn unit_of(name: &str) -> &'static str {
-    ModelKind::ALL
-        .iter()
-        .flat_map(|k| model_variables(*k))
-        .find(|v| v.name == name)
-        .map_or("", |v| v.unit)
-}
-
 /// Finds the events implied by successive samples.
 #[derive(Debug, Clone, Default)]
 pub struct EventDetector {
@@ -163,7 +153,6 @@ mod tests {
         assert!(!names.contains(&"flywheel.theta"), "LIPM has no flywheel");
         let x = sig.iter().find(|s| s.name == "com.x").unwrap();
         assert_eq!(x.unit, "m");
-        assert_eq!(unit_of("applied.tau_w"), "N.m");
     }
 
     #[test]

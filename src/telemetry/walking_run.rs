@@ -10,7 +10,7 @@ use super::rows::RowBuffer;
 use super::sink::Sink;
 use super::TelemetryError;
 use crate::engine::unit::EngineUnit;
-use crate::unit::{Causality, VarType};
+use crate::unit::{vr_named, Causality, VarType};
 
 /// Samples per batch handed to the sink.
 const BATCH: usize = 1000;
@@ -57,31 +57,18 @@ pub fn record_walking_push(
     push: &WalkingPush,
 ) -> Result<u64, TelemetryError> {
     let mut engine = EngineUnit::new();
-    let real = |name: &str, causality: Causality| {
-        engine
-            .variables()
-            .iter()
-            .find(|v| v.name == name && v.causality == causality && v.var_type() == VarType::Real)
-            .map(|v| v.vr)
+    let real = |name: &str| {
+        vr_named(engine.variables(), VarType::Real, name)
             .ok_or_else(|| engine_error(format!("no Real variable `{name}`")))
     };
-    let (fx, fy) = (
-        real("push.fx", Causality::Input)?,
-        real("push.fy", Causality::Input)?,
-    );
+    let (fx, fy) = (real("push.fx")?, real("push.fy")?);
     let outputs: Vec<(u32, Signal)> = engine
         .variables()
         .iter()
         .filter(|v| v.causality == Causality::Output && v.var_type() == VarType::Real)
         .map(|v| (v.vr, Signal::new(&v.name, v.unit)))
         .collect();
-    let integer = |name: &str| {
-        engine
-            .variables()
-            .iter()
-            .find(|v| v.name == name && v.var_type() == VarType::Integer)
-            .map(|v| v.vr)
-    };
+    let integer = |name: &str| vr_named(engine.variables(), VarType::Integer, name);
     let (steps_vr, strategy_vr) = (integer("steps.done"), integer("strategy.code"));
     let mut signals: Vec<Signal> = outputs.iter().map(|(_, s)| s.clone()).collect();
     signals.push(Signal::new("push.fx", "N"));
@@ -180,11 +167,8 @@ pub fn record_walking_push(
 }
 
 fn strategy_name(engine: &EngineUnit) -> String {
-    engine
-        .variables()
-        .iter()
-        .find(|v| v.name == "strategy" && v.var_type() == VarType::String)
-        .and_then(|v| engine.get_string(v.vr).ok())
+    vr_named(engine.variables(), VarType::String, "strategy")
+        .and_then(|vr| engine.get_string(vr).ok())
         .unwrap_or("")
         .to_string()
 }
