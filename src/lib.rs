@@ -14,6 +14,7 @@
 #![forbid(unsafe_code)]
 
 pub mod capture;
+pub mod codec;
 pub mod engine;
 pub mod integrate;
 pub mod model;

@@ -59,6 +59,14 @@ pub enum FallReason {
     NotFinite,
 }
 
+crate::codec::stable_codes!(FallReason {
+    CapturePointBeyondReach = 0,
+    ComFarOutsideFoot = 1,
+    FlywheelAngleLimit = 2,
+    HeightRange = 3,
+    NotFinite = 4,
+});
+
 impl FallReason {
     /// Short text for files and logs.
     pub fn as_str(self) -> &'static str {

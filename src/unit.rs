@@ -11,7 +11,6 @@
 //! names and the docs all derive from these tables. The vocabulary (causality, variability,
 //! initial) is FMI 2.0's, but nothing here calls or knows the FMI C API.
 
-pub mod codec;
 mod error;
 mod model;
 mod model_wire;
@@ -328,7 +327,7 @@ pub trait Snapshot: Sized {
     fn write_snapshot(&self, out: &mut Vec<u8>);
     /// A unit of this kind restored from [`Snapshot::write_snapshot`] bytes, every value
     /// checked; `self` supplies the variable table.
-    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String>;
+    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, crate::codec::CodecError>;
 }
 
 /// A simulation unit read and written by value reference: what an FMU instance runs.

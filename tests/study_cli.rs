@@ -102,6 +102,47 @@ fn same_arguments_give_the_same_bytes() {
     }
 }
 
+/// A second study with fewer models removes the first one's maps (they would read as current),
+/// keeps files it did not write, and removes the staging folder a killed study left.
+#[test]
+fn a_new_study_replaces_the_old_ones_files_and_leaves_no_staging() {
+    let dir = tempfile::tempdir().unwrap();
+    assert!(small_study(dir.path(), &[]).status.success());
+    let old_map = dir.path().join("map_lippfm_ankle.png");
+    assert!(old_map.is_file());
+    let mine = dir.path().join("notes.txt");
+    fs::write(&mine, "a file of the user's").unwrap();
+    // A staging folder of a process that no longer exists (PIDs are below 2^22 on Linux).
+    let dead = dir.path().join(".staging-4194304999");
+    fs::create_dir_all(&dead).unwrap();
+    fs::write(dead.join("runs.csv"), "partial").unwrap();
+    let out = ipm(&[
+        "study",
+        "--quiet",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--models",
+        "lipm",
+        "--strategies",
+        "ankle",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!old_map.exists(), "a map of the earlier study was left");
+    assert!(dir.path().join("map_lipm_ankle.png").is_file());
+    assert!(mine.is_file(), "a file the study did not write was removed");
+    assert!(!dead.exists(), "the dead study's staging folder was left");
+    let left: Vec<String> = fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.starts_with(".staging"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
 #[test]
 fn finer_grids_and_parameter_overrides_apply() {
     let dir = tempfile::tempdir().unwrap();

@@ -24,11 +24,11 @@ pub type CliResult = Result<(), Box<dyn std::error::Error>>;
 )]
 pub struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Action,
 }
 
 #[derive(Subcommand)]
-enum Command {
+enum Action {
     /// Everything: every FMU into OUT/fmu, the study into OUT/study (with its edge runs recorded
     /// to MCAP and Rerun), the walking co-simulation example into OUT/cosim, a walking push
     /// recovery into OUT/walking.
@@ -51,13 +51,13 @@ impl Cli {
     /// Runs the command.
     pub fn run(&self) -> CliResult {
         match &self.command {
-            Command::All(args) => commands::all::run(args),
-            Command::Study(args) => commands::study::run(args),
-            Command::Fmu(args) => commands::fmu::run(args),
-            Command::Cosim(args) => commands::cosim::run(args),
-            Command::Record(args) => commands::record::run(args),
-            Command::View(args) => commands::view::run(args),
-            Command::Params => commands::params::run(),
+            Action::All(args) => commands::all::run(args),
+            Action::Study(args) => commands::study::run(args),
+            Action::Fmu(args) => commands::fmu::run(args),
+            Action::Cosim(args) => commands::cosim::run(args),
+            Action::Record(args) => commands::record::run(args),
+            Action::View(args) => commands::view::run(args),
+            Action::Params => commands::params::run(),
         }
     }
 }

@@ -173,7 +173,7 @@ impl AnyUnit {
         each!(self, u => Snapshot::write_snapshot(u, out))
     }
     /// A unit of this one's kind from snapshot bytes (see [`Unit::read_snapshot`]).
-    pub fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String> {
+    pub fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, ipm::codec::CodecError> {
         match self {
             AnyUnit::Model(u) => u.read_snapshot(bytes).map(AnyUnit::Model),
             AnyUnit::Engine(u) => u.read_snapshot(bytes).map(|e| AnyUnit::Engine(Box::new(e))),

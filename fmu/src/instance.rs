@@ -27,6 +27,7 @@ use ipm::unit::telemetry::{telemetry_field, telemetry_name, TelemetryField, Tele
 use ipm::unit::{StepEnd, UnitKind, VarType};
 
 use crate::any_unit::AnyUnit;
+use crate::envelope;
 use crate::logger::{c_text, Category, Level, Logger};
 use crate::machine::Machine;
 use crate::resource::resource_dir;
@@ -35,7 +36,6 @@ use crate::telemetry::{OpenError, Stream};
 use crate::types::{
     Fmi2CallbackLogger, Fmi2ComponentEnvironment, Fmi2Type, FMI2_CO_SIMULATION, FMI2_MODEL_EXCHANGE,
 };
-use crate::wire;
 
 /// Marks a live instance (checked on every call, cleared at free).
 pub const INSTANCE_TAG: u64 = u64::from_le_bytes(*b"IPMFMU20");
@@ -160,7 +160,7 @@ impl Instance {
         let instance = Box::new(Instance {
             tag: INSTANCE_TAG,
             kind,
-            guid_hash: wire::guid_hash(args.guid),
+            guid_hash: envelope::guid_hash(args.guid),
             logger,
             resources: resource_dir(args.resources),
             pristine: run.clone(),
@@ -749,13 +749,14 @@ impl Instance {
             .snapshots
             .get(handle)
             .ok_or_else(|| unknown_state(handle))?;
-        Ok(wire::encode(&snapshot.run, &self.guid_hash))
+        Ok(envelope::encode(&snapshot.run, &self.guid_hash))
     }
 
     /// `fmi2DeSerializeFMUstate`: validates `bytes` and stores them in a new state
     /// (`handle == 0`) or over an existing one.
     pub fn deserialize(&mut self, bytes: &[u8], handle: usize) -> Result<usize, Failure> {
-        let run = wire::decode(bytes, &self.guid_hash, &self.pristine.unit).map_err(Failure)?;
+        let run = envelope::decode(bytes, &self.guid_hash, &self.pristine.unit)
+            .map_err(|e| Failure(e.to_string()))?;
         if handle == 0 {
             return Ok(self.snapshots.add(run));
         }

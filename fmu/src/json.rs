@@ -2,7 +2,7 @@
 
 use serde_json::{Map, Value};
 
-/// A JSON number, `null` if it is not finite (as the wire format writes them).
+/// A JSON number, `null` if it is not finite (as the stream format writes them).
 pub fn number(x: f64) -> Value {
     serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number)
 }

@@ -14,7 +14,7 @@
 //! - `boundary`: panic guard, state-machine check, failure logging, defensive array reads;
 //! - `instance`: one FMU instance in safe Rust (time, stepping, values, FMU states);
 //! - `any_unit`: the unit an instance runs (a model or the walking engine);
-//! - `machine`, `logger`, `snapshot`, `wire`, `resource`: the state chart, the importer's
+//! - `machine`, `logger`, `snapshot`, `envelope`, `resource`: the state chart, the importer's
 //!   logger, FMU states and their byte format, the resource URI;
 //! - `telemetry`: the Zenoh stream of an instance's outputs (`telemetry.*` parameters).
 //!
@@ -27,6 +27,7 @@
 mod any_unit;
 mod boundary;
 pub mod cosim;
+mod envelope;
 pub mod exports;
 mod failure;
 mod instance;
@@ -38,4 +39,3 @@ mod resource;
 mod snapshot;
 mod telemetry;
 pub mod types;
-mod wire;

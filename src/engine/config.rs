@@ -19,6 +19,12 @@ pub enum PlantKind {
     External,
 }
 
+// The codes are stable: variable tables and saved states use them.
+crate::codec::stable_codes!(PlantKind {
+    Internal = 0,
+    External = 1
+});
+
 /// Walking-engine parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineConfig {

@@ -1,5 +1,5 @@
-//! The walking engine's error types, a leaf module: what the engine refuses and why a snapshot
-//! does not decode (the controller, the engine and the snapshot codec all report them).
+//! The walking engine's error type, a leaf module: what the engine refuses (the controller and
+//! the engine report it).
 
 use super::config::ConfigError;
 use super::preview::PreviewError;
@@ -31,24 +31,4 @@ pub enum EngineError {
     /// `set_plant_state` on an engine with an internal plant.
     #[error("the engine simulates its own plant; configure PlantKind::External to set it")]
     InternalPlant,
-    /// A snapshot that does not decode.
-    #[error(transparent)]
-    Snapshot(#[from] WireError),
-}
-
-/// A snapshot that cannot be decoded.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum WireError {
-    /// Not an engine snapshot of this format version.
-    #[error("not an ipm walking-engine snapshot (bad magic or version)")]
-    Magic,
-    /// The data ended early.
-    #[error("snapshot truncated")]
-    Truncated,
-    /// Bytes left over after the engine.
-    #[error("snapshot has {0} trailing bytes")]
-    Trailing(usize),
-    /// A value that does not decode (an unknown enum code, invalid parameters).
-    #[error("snapshot holds an invalid {0}")]
-    Invalid(&'static str),
 }

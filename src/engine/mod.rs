@@ -42,7 +42,7 @@ pub mod zmp;
 pub use config::{EngineConfig, PlantKind};
 pub use controller::{Command, ControllerOutputs, WalkingController};
 pub use engine::{EngineOutputs, WalkingEngine};
-pub use error::{EngineError, WireError};
+pub use error::EngineError;
 pub use footsteps::{ClampReport, Step};
 pub use plant::{PlantCommand, PlantState};
 pub use recovery::{RecoverySet, Strategy};

@@ -106,28 +106,15 @@ pub enum Strategy {
     Step,
 }
 
+// The codes are stable: variable tables and saved states use them.
+crate::codec::stable_codes!(Strategy {
+    None = 0,
+    Ankle = 1,
+    Hip = 2,
+    Step = 3
+});
+
 impl Strategy {
-    /// Integer code: none 0, ankle 1, hip 2, step 3.
-    pub fn code(self) -> u8 {
-        match self {
-            Strategy::None => 0,
-            Strategy::Ankle => 1,
-            Strategy::Hip => 2,
-            Strategy::Step => 3,
-        }
-    }
-
-    /// From [`Strategy::code`].
-    pub fn from_code(c: u8) -> Option<Self> {
-        Some(match c {
-            0 => Strategy::None,
-            1 => Strategy::Ankle,
-            2 => Strategy::Hip,
-            3 => Strategy::Step,
-            _ => return None,
-        })
-    }
-
     /// Name for logs and string outputs.
     pub fn name(self) -> &'static str {
         match self {

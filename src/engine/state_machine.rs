@@ -29,28 +29,15 @@ pub enum WalkState {
     DoubleSupport,
 }
 
+// The codes are stable: variable tables and saved states use them.
+crate::codec::stable_codes!(WalkState {
+    Idle = 0,
+    Initialize = 1,
+    SingleSupport = 2,
+    DoubleSupport = 3,
+});
+
 impl WalkState {
-    /// Integer code for variable tables: Idle 0, Initialize 1, SingleSupport 2, DoubleSupport 3.
-    pub fn code(self) -> u8 {
-        match self {
-            WalkState::Idle => 0,
-            WalkState::Initialize => 1,
-            WalkState::SingleSupport => 2,
-            WalkState::DoubleSupport => 3,
-        }
-    }
-
-    /// From [`WalkState::code`].
-    pub fn from_code(code: u8) -> Option<Self> {
-        Some(match code {
-            0 => WalkState::Idle,
-            1 => WalkState::Initialize,
-            2 => WalkState::SingleSupport,
-            3 => WalkState::DoubleSupport,
-            _ => return None,
-        })
-    }
-
     /// Name for logs and string outputs.
     pub fn name(self) -> &'static str {
         match self {

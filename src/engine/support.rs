@@ -100,6 +100,9 @@ pub enum Foot {
     Right,
 }
 
+// The codes are stable: variable tables and saved states use them.
+crate::codec::stable_codes!(Foot { Left = 0, Right = 1 });
+
 impl Foot {
     /// The other foot.
     pub fn other(self) -> Foot {

@@ -1,197 +1,38 @@
-//! Bit-exact snapshots of the engine state: a small binary codec.
+//! The walking engine's saved state: the [`Wire`] form of every engine type, in the one codec
+//! of [`crate::codec`].
 //!
-//! Every value is written in a fixed order, little-endian; `f64` as its IEEE-754 bits (so NaN
-//! payloads and signed zeros survive), enums as one-byte codes, `Option` as a presence byte.
 //! Derived data is not stored but rebuilt on decoding: the plant model from its kind and the
 //! core parameters, the preview gains from the configuration (the same computation gives the
 //! same bits). A snapshot starts with the magic `IPMWALK` and a format version byte.
 
-use super::config::{EngineConfig, PlantKind};
+use super::config::EngineConfig;
 use super::controller::{ControllerOutputs, PendingCommands, WalkingController};
 use super::engine::{EngineOutputs, Plant, TickStart, WalkingEngine};
-pub use super::error::WireError;
 use super::estimator::{AxisFilter, Estimator, EstimatorConfig, XorShift64};
 use super::footsteps::{Clamp, ClampReport, Foothold, FootstepPlan, Step};
 use super::ik::LegJoints;
 use super::plant::{InternalPlant, PlantCommand, PlantState};
 use super::preview::{PreviewAxis, PreviewGains};
-use super::recovery::{RecoverySet, Strategy, StrategyEvent};
-use super::state_machine::{StateMachine, WalkState};
-use super::support::{Foot, Vec2};
+use super::recovery::{RecoverySet, StrategyEvent};
+use super::state_machine::StateMachine;
+use super::support::Vec2;
 use super::swing::{Quintic, SwingTrajectory};
-use crate::model::{Input, State, MAX_STATES};
+use crate::codec::{wire_struct, CodecError, Reader, Wire, Writer};
 use crate::models::{Model, ModelKind};
-use crate::params::{Params, PARAMS};
+use crate::params::Params;
 use std::sync::Arc;
 
-/// Magic and version at the start of every snapshot.
+/// Magic and format version at the start of every snapshot.
 const MAGIC: &[u8; 8] = b"IPMWALK\x01";
 
-/// Reads a snapshot front to back.
-#[derive(Debug)]
-pub struct Reader<'a> {
-    bytes: &'a [u8],
-}
-
-impl<'a> Reader<'a> {
-    /// A reader over `bytes`.
-    pub fn new(bytes: &'a [u8]) -> Self {
-        Self { bytes }
-    }
-
-    fn take_bytes<const N: usize>(&mut self) -> Result<[u8; N], WireError> {
-        if self.bytes.len() < N {
-            return Err(WireError::Truncated);
-        }
-        let (head, rest) = self.bytes.split_at(N);
-        self.bytes = rest;
-        let mut a = [0u8; N];
-        a.copy_from_slice(head);
-        Ok(a)
-    }
-
-    /// Bytes not read yet.
-    pub fn remaining(&self) -> usize {
-        self.bytes.len()
-    }
-}
-
-/// A value with a fixed binary form.
-pub trait Wire: Sized {
-    /// Appends the value.
-    fn put(&self, out: &mut Vec<u8>);
-    /// Reads a value.
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError>;
-}
-
-impl Wire for f64 {
-    fn put(&self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.to_bits().to_le_bytes());
-    }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        Ok(f64::from_bits(u64::from_le_bytes(r.take_bytes()?)))
-    }
-}
-
-impl Wire for u64 {
-    fn put(&self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.to_le_bytes());
-    }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        Ok(u64::from_le_bytes(r.take_bytes()?))
-    }
-}
-
-impl Wire for u8 {
-    fn put(&self, out: &mut Vec<u8>) {
-        out.push(*self);
-    }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        Ok(r.take_bytes::<1>()?[0])
-    }
-}
-
-impl Wire for bool {
-    fn put(&self, out: &mut Vec<u8>) {
-        out.push(u8::from(*self));
-    }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        match u8::take(r)? {
-            0 => Ok(false),
-            1 => Ok(true),
-            _ => Err(WireError::Invalid("bool")),
-        }
-    }
-}
-
-impl Wire for usize {
-    fn put(&self, out: &mut Vec<u8>) {
-        (*self as u64).put(out);
-    }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        usize::try_from(u64::take(r)?).map_err(|_| WireError::Invalid("length"))
-    }
-}
-
-impl<T: Wire, const N: usize> Wire for [T; N] {
-    fn put(&self, out: &mut Vec<u8>) {
-        for v in self {
-            v.put(out);
-        }
-    }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        let mut v = Vec::with_capacity(N);
-        for _ in 0..N {
-            v.push(T::take(r)?);
-        }
-        v.try_into().map_err(|_| WireError::Invalid("array"))
-    }
-}
-
-impl<T: Wire> Wire for Option<T> {
-    fn put(&self, out: &mut Vec<u8>) {
-        match self {
-            None => out.push(0),
-            Some(v) => {
-                out.push(1);
-                v.put(out);
-            }
-        }
-    }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        match u8::take(r)? {
-            0 => Ok(None),
-            1 => Ok(Some(T::take(r)?)),
-            _ => Err(WireError::Invalid("option")),
-        }
-    }
-}
-
-macro_rules! wire_struct {
-    ($t:ty { $($f:ident),* $(,)? }) => {
-        impl Wire for $t {
-            fn put(&self, out: &mut Vec<u8>) {
-                $( Wire::put(&self.$f, out); )*
-            }
-            fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-                Ok(Self { $( $f: Wire::take(r)?, )* })
-            }
-        }
-    };
-}
-
-macro_rules! wire_enum {
-    ($t:ty { $($v:path = $c:literal),* $(,)? }) => {
-        impl Wire for $t {
-            fn put(&self, out: &mut Vec<u8>) {
-                let code: u8 = match self { $( $v => $c, )* };
-                out.push(code);
-            }
-            fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-                match u8::take(r)? {
-                    $( $c => Ok($v), )*
-                    _ => Err(WireError::Invalid(stringify!($t))),
-                }
-            }
-        }
-    };
-}
-
-wire_enum!(Foot { Foot::Left = 0, Foot::Right = 1 });
-wire_enum!(WalkState {
-    WalkState::Idle = 0,
-    WalkState::Initialize = 1,
-    WalkState::SingleSupport = 2,
-    WalkState::DoubleSupport = 3,
-});
-wire_enum!(Strategy { Strategy::None = 0, Strategy::Ankle = 1, Strategy::Hip = 2, Strategy::Step = 3 });
-wire_enum!(PlantKind { PlantKind::Internal = 0, PlantKind::External = 1 });
 impl Wire for ModelKind {
-    fn put(&self, out: &mut Vec<u8>) {
-        out.push(self.info().tag);
+    fn put(&self, w: &mut Writer) {
+        w.u8(self.info().tag);
     }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        ModelKind::from_tag(u8::take(r)?).ok_or(WireError::Invalid("ModelKind"))
+    fn take(r: &mut Reader<'_>) -> Result<Self, CodecError> {
+        let tag = r.u8("")?;
+        ModelKind::from_tag(tag)
+            .ok_or_else(|| CodecError::invalid("", format!("unknown model tag {tag}")))
     }
 }
 
@@ -317,12 +158,7 @@ wire_struct!(PlantState {
     flywheel_rate
 });
 wire_struct!(PlantCommand { cop, tau, anchor });
-wire_struct!(Input {
-    cop,
-    tau_w,
-    zdd,
-    push
-});
+
 wire_struct!(EngineOutputs {
     time,
     com,
@@ -338,146 +174,117 @@ wire_struct!(EngineOutputs {
     steps_done,
 });
 
-impl Wire for Params {
-    fn put(&self, out: &mut Vec<u8>) {
-        PARAMS.len().put(out);
-        for spec in PARAMS {
-            spec.get(self).put(out);
-        }
-    }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        if usize::take(r)? != PARAMS.len() {
-            return Err(WireError::Invalid("parameter table length"));
-        }
-        let mut p = Params::default();
-        for spec in PARAMS {
-            let v = f64::take(r)?;
-            p.set(spec.name, v)
-                .map_err(|_| WireError::Invalid("parameter value"))?;
-        }
-        Ok(p)
-    }
-}
-
-impl Wire for State {
-    fn put(&self, out: &mut Vec<u8>) {
-        for v in self.iter() {
-            v.put(out);
-        }
-    }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        let a: [f64; MAX_STATES] = Wire::take(r)?;
-        Ok(State::from_column_slice(&a))
-    }
-}
-
 impl Wire for InternalPlant {
-    fn put(&self, out: &mut Vec<u8>) {
-        self.model.kind().put(out);
-        self.states.put(out);
-        self.anchor.put(out);
-        self.applied.put(out);
+    fn put(&self, w: &mut Writer) {
+        self.model.kind().put(w);
+        self.states.put(w);
+        self.anchor.put(w);
+        self.applied.put(w);
     }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+    fn take(r: &mut Reader<'_>) -> Result<Self, CodecError> {
         // The model's parameters are the engine's; the engine fixes them up after decoding.
-        let kind = ModelKind::take(r)?;
-        let model =
-            Model::new(kind, &Params::default()).map_err(|_| WireError::Invalid("model"))?;
+        let kind: ModelKind = r.get("model")?;
+        let model = Model::new(kind, &Params::default())
+            .map_err(|e| CodecError::invalid("model", e.to_string()))?;
         Ok(Self {
             model,
-            states: Wire::take(r)?,
-            anchor: Wire::take(r)?,
-            applied: Wire::take(r)?,
+            states: r.get("states")?,
+            anchor: r.get("anchor")?,
+            applied: r.get("applied")?,
         })
     }
 }
 
 impl Wire for Plant {
-    fn put(&self, out: &mut Vec<u8>) {
+    fn put(&self, w: &mut Writer) {
         match self {
             Plant::Internal(p) => {
-                out.push(0);
-                p.put(out);
+                w.u8(0);
+                p.put(w);
             }
             Plant::External(s) => {
-                out.push(1);
-                s.put(out);
+                w.u8(1);
+                s.put(w);
             }
         }
     }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        match u8::take(r)? {
-            0 => Ok(Plant::Internal(InternalPlant::take(r)?)),
-            1 => Ok(Plant::External(PlantState::take(r)?)),
-            _ => Err(WireError::Invalid("plant")),
+    fn take(r: &mut Reader<'_>) -> Result<Self, CodecError> {
+        match r.u8("plant")? {
+            0 => Ok(Plant::Internal(r.get("internal")?)),
+            1 => Ok(Plant::External(r.get("external")?)),
+            t => Err(CodecError::invalid(
+                "plant",
+                format!("unknown plant code {t}"),
+            )),
         }
     }
 }
 
 impl Wire for WalkingController {
-    fn put(&self, out: &mut Vec<u8>) {
-        self.config.put(out);
-        self.params.put(out);
-        self.omega.put(out);
-        self.mass.put(out);
-        self.hip_accel.put(out);
-        self.hip_lock.put(out);
-        self.sm.put(out);
-        self.plan.put(out);
-        self.command.put(out);
-        self.stop_pending.put(out);
-        self.feet.put(out);
-        self.stand_point.put(out);
-        self.swing.put(out);
-        self.swing_foot.put(out);
-        self.swinging.put(out);
-        self.preview.put(out);
-        self.last_preview.put(out);
-        self.next_preview.put(out);
-        self.last_time.put(out);
-        self.strategy.put(out);
-        self.step_latched.put(out);
-        self.last_event.put(out);
-        self.events.put(out);
-        self.clamps.put(out);
-        self.last_clamp.put(out);
-        self.out.put(out);
+    fn put(&self, w: &mut Writer) {
+        self.config.put(w);
+        self.params.put(w);
+        self.omega.put(w);
+        self.mass.put(w);
+        self.hip_accel.put(w);
+        self.hip_lock.put(w);
+        self.sm.put(w);
+        self.plan.put(w);
+        self.command.put(w);
+        self.stop_pending.put(w);
+        self.feet.put(w);
+        self.stand_point.put(w);
+        self.swing.put(w);
+        self.swing_foot.put(w);
+        self.swinging.put(w);
+        self.preview.put(w);
+        self.last_preview.put(w);
+        self.next_preview.put(w);
+        self.last_time.put(w);
+        self.strategy.put(w);
+        self.step_latched.put(w);
+        self.last_event.put(w);
+        self.events.put(w);
+        self.clamps.put(w);
+        self.last_clamp.put(w);
+        self.out.put(w);
     }
-    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        let config = EngineConfig::take(r)?;
-        let params = Params::take(r)?;
-        let omega = f64::take(r)?;
+    fn take(r: &mut Reader<'_>) -> Result<Self, CodecError> {
+        let config: EngineConfig = r.get("config")?;
+        let params: Params = r.get("params")?;
+        let omega: f64 = r.get("omega")?;
         let design = WalkingController::design(&config, &params, omega);
-        let gains =
-            Arc::new(PreviewGains::new(design).map_err(|_| WireError::Invalid("preview design"))?);
+        let gains = PreviewGains::new(design)
+            .map_err(|e| CodecError::invalid("preview design", e.to_string()))?;
+        let gains = Arc::new(gains);
         Ok(Self {
             config,
             params,
             gains,
             omega,
-            mass: Wire::take(r)?,
-            hip_accel: Wire::take(r)?,
-            hip_lock: Wire::take(r)?,
-            sm: Wire::take(r)?,
-            plan: Wire::take(r)?,
-            command: Wire::take(r)?,
-            stop_pending: Wire::take(r)?,
-            feet: Wire::take(r)?,
-            stand_point: Wire::take(r)?,
-            swing: Wire::take(r)?,
-            swing_foot: Wire::take(r)?,
-            swinging: Wire::take(r)?,
-            preview: Wire::take(r)?,
-            last_preview: Wire::take(r)?,
-            next_preview: Wire::take(r)?,
-            last_time: Wire::take(r)?,
-            strategy: Wire::take(r)?,
-            step_latched: Wire::take(r)?,
-            last_event: Wire::take(r)?,
-            events: Wire::take(r)?,
-            clamps: Wire::take(r)?,
-            last_clamp: Wire::take(r)?,
-            out: Wire::take(r)?,
+            mass: r.get("mass")?,
+            hip_accel: r.get("hip_accel")?,
+            hip_lock: r.get("hip_lock")?,
+            sm: r.get("sm")?,
+            plan: r.get("plan")?,
+            command: r.get("command")?,
+            stop_pending: r.get("stop_pending")?,
+            feet: r.get("feet")?,
+            stand_point: r.get("stand_point")?,
+            swing: r.get("swing")?,
+            swing_foot: r.get("swing_foot")?,
+            swinging: r.get("swinging")?,
+            preview: r.get("preview")?,
+            last_preview: r.get("last_preview")?,
+            next_preview: r.get("next_preview")?,
+            last_time: r.get("last_time")?,
+            strategy: r.get("strategy")?,
+            step_latched: r.get("step_latched")?,
+            last_event: r.get("last_event")?,
+            events: r.get("events")?,
+            clamps: r.get("clamps")?,
+            last_clamp: r.get("last_clamp")?,
+            out: r.get("out")?,
         })
     }
 }
@@ -504,25 +311,26 @@ wire_struct!(WalkingEngine {
 impl WalkingEngine {
     /// The whole engine state as bytes (see the module docs for the format).
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(8192);
-        out.extend_from_slice(MAGIC);
-        self.put(&mut out);
-        out
+        let mut w = Writer::with_capacity(8192);
+        w.raw(MAGIC);
+        self.put(&mut w);
+        w.0
     }
 
     /// Restores an engine from [`WalkingEngine::to_bytes`]; equal (`==`) to the original.
-    pub fn from_bytes(bytes: &[u8]) -> Result<Self, WireError> {
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, CodecError> {
         if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
-            return Err(WireError::Magic);
+            return Err(CodecError::invalid(
+                "engine snapshot",
+                "not an ipm walking-engine snapshot of this format version (bad magic)",
+            ));
         }
-        let mut r = Reader::new(&bytes[MAGIC.len()..]);
-        let mut engine = WalkingEngine::take(&mut r)?;
-        if r.remaining() != 0 {
-            return Err(WireError::Trailing(r.remaining()));
-        }
+        let mut r = Reader::at(bytes, MAGIC.len());
+        let mut engine: WalkingEngine = r.get("engine")?;
+        r.finish("the engine")?;
         if let Plant::Internal(p) = &mut engine.plant {
             p.model = Model::new(p.model.kind(), &engine.controller.params)
-                .map_err(|_| WireError::Invalid("model"))?;
+                .map_err(|e| CodecError::invalid("engine.plant.model", e.to_string()))?;
         }
         Ok(engine)
     }

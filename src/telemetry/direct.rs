@@ -10,13 +10,13 @@
 use serde::Serialize;
 use serde_json::{json, Map, Value};
 
-use super::format::{Event, RunParams, Signal};
+use super::format::Signal;
 use super::keys::sanitize;
 use super::publisher::{Publisher, PublisherConfig, PublisherStats};
-use super::rows::RowBuffer;
+use super::rows::UnitStream;
 use super::session::TelemetrySession;
-use super::signals::{model_signals, EventDetector};
-use super::sink::Sink;
+use super::signals::model_signals;
+use super::sink::{Sink, SinkOut};
 use super::TelemetryError;
 use crate::models::ModelKind;
 use crate::params::Params;
@@ -27,17 +27,12 @@ use crate::study::StudyResults;
 /// Samples per batch handed to the sinks.
 const BATCH: usize = 1000;
 
-/// An observer that writes one unit's samples and events into a sink; the first sink error is
-/// kept (and later samples dropped) so the simulation itself never fails.
+/// An observer that writes one unit's samples and events into a sink (its [`UnitStream`] into
+/// a [`SinkOut`]); the first sink error is kept (and later samples dropped) so the simulation
+/// itself never fails.
 pub struct DirectRecorder<'a> {
-    sink: &'a mut dyn Sink,
-    rows: RowBuffer,
-    detector: EventDetector,
-    run: String,
-    unit: String,
-    event_seq: u64,
-    samples: u64,
-    error: Option<TelemetryError>,
+    out: SinkOut<'a>,
+    stream: UnitStream,
 }
 
 impl<'a> DirectRecorder<'a> {
@@ -49,69 +44,23 @@ impl<'a> DirectRecorder<'a> {
         signals: Vec<Signal>,
         params: Value,
     ) -> Self {
-        let error = sink
-            .params(&RunParams {
-                run: run.into(),
-                unit: unit.into(),
-                signals: signals.clone(),
-                params,
-                software: super::software(),
-            })
-            .err();
-        Self {
-            sink,
-            rows: RowBuffer::new(run, unit, signals, BATCH),
-            detector: EventDetector::default(),
-            run: run.into(),
-            unit: unit.into(),
-            event_seq: 0,
-            samples: 0,
-            error,
-        }
-    }
-
-    fn flush(&mut self) {
-        if let Some(b) = self.rows.take() {
-            if self.error.is_none() {
-                self.error = self.sink.state(&b).err();
-            }
-        }
+        let stream = UnitStream::new(run, unit, signals, BATCH);
+        let mut out = SinkOut::new(sink);
+        out.params(&stream.announcement(params));
+        Self { out, stream }
     }
 
     /// Writes what is buffered; the samples recorded, or the first sink error.
     pub fn finish(mut self) -> Result<u64, TelemetryError> {
-        self.flush();
-        match self.error.take() {
-            Some(e) => Err(e),
-            None => Ok(self.samples),
-        }
+        self.stream.flush(&mut self.out);
+        self.out.finish()?;
+        Ok(self.stream.samples())
     }
 }
 
 impl Observer for DirectRecorder<'_> {
     fn on_sample(&mut self, s: &Sample) {
-        self.samples += 1;
-        // Events before their sample, in the order the Publisher streams them.
-        let kinds: Vec<_> = self.detector.detect(s).collect();
-        for kind in kinds {
-            self.flush();
-            let e = Event {
-                run: self.run.clone(),
-                unit: self.unit.clone(),
-                seq: self.event_seq,
-                time: s.time,
-                kind,
-                detail: String::new(),
-            };
-            self.event_seq += 1;
-            if self.error.is_none() {
-                self.error = self.sink.event(&e).err();
-            }
-        }
-        self.rows.push_sample(s);
-        if self.rows.is_full() {
-            self.flush();
-        }
+        self.stream.sample(s, &mut self.out);
     }
 }
 

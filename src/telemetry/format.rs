@@ -1,4 +1,4 @@
-//! The wire format, version 2: binary state batches, JSON events and run parameters.
+//! The stream format, version 2: binary state batches, JSON events and run parameters.
 //!
 //! A state message is a *batch* of samples of one unit in columns, binary so that a million
 //! samples a second cost memory copies, not number formatting and parsing: the 4 bytes
@@ -155,7 +155,7 @@ pub enum EventKind {
 }
 
 impl EventKind {
-    /// The name used on the wire and in files.
+    /// The name used in the stream and in files.
     pub fn as_str(self) -> &'static str {
         match self {
             EventKind::PushStart => "push_start",

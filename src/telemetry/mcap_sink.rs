@@ -85,7 +85,8 @@ struct Scene {
 pub struct McapSink<W: Write = BufWriter<File>> {
     writer: Option<McapWriter<W>>,
     path: PathBuf,
-    states: HashMap<(String, String, Vec<Signal>), Vec<GroupChannel>>,
+    /// Per unit: its signal list (the first one it sent) and the group channels of it.
+    states: HashMap<(String, String), (Vec<Signal>, Vec<GroupChannel>)>,
     /// Per unit: the JSON event channel and its `foxglove.Log` twin.
     events: HashMap<(String, String), (u16, u16)>,
     /// Per unit with a scene: its scene channel, last pose and drawing.
@@ -95,7 +96,27 @@ pub struct McapSink<W: Write = BufWriter<File>> {
     buf: Vec<u8>,
     fmt: ryu::Buffer,
     failed: Option<String>,
+    refused: Refused,
 }
+
+/// What a sink did not record, and why: a peer may send anything, and one that would end the
+/// file (more channels than MCAP's `u16` ids, a unit changing its columns) is counted and
+/// skipped instead, so the rest of the recording is kept.
+#[derive(Debug, Default, Clone, PartialEq)]
+pub struct Refused {
+    /// State batches not written.
+    pub batches: u64,
+    /// Their samples.
+    pub samples: u64,
+    /// Events not written.
+    pub events: u64,
+    /// The first reason.
+    pub first: Option<String>,
+}
+
+/// Channels kept free for a unit's event, log and scene channels when its state channels are
+/// added, so a unit that is recorded gets all of its channels.
+const PER_UNIT_EXTRA: usize = 3;
 
 impl McapSink<BufWriter<File>> {
     /// Creates the file at `path`, or at a numbered free name if it exists (never overwrites).
@@ -137,6 +158,7 @@ impl<W: Write> McapSink<W> {
             buf: Vec::with_capacity(512),
             fmt: ryu::Buffer::new(),
             failed: None,
+            refused: Refused::default(),
         })
     }
 
@@ -210,6 +232,9 @@ impl<W: Write> McapSink<W> {
                 let Some(drawing) = UnitScene::new(b, announced.as_ref()) else {
                     return Ok(());
                 };
+                if self.writer()?.channels_left() == 0 {
+                    return Ok(());
+                }
                 let topic = format!("ipm/{}/{}/scene", b.run, b.unit);
                 let id = self.add_foxglove_channel::<SceneUpdate>(&topic, &b.run, &b.unit)?;
                 Scene {
@@ -244,6 +269,35 @@ impl<W: Write> McapSink<W> {
         self.buf = buf;
         self.scenes.insert(k, scene);
         result
+    }
+
+    /// What was not recorded so far.
+    pub fn refused(&self) -> &Refused {
+        &self.refused
+    }
+
+    fn refuse_batch(&mut self, b: &StateBatch, why: &str) {
+        let r = &mut self.refused;
+        r.batches += 1;
+        r.samples += b.len() as u64;
+        if r.first.is_none() {
+            tracing::warn!(
+                "{}: not recording {}/{}: {why}",
+                self.path.display(),
+                b.run,
+                b.unit
+            );
+            r.first = Some(format!("{}/{}: {why}", b.run, b.unit));
+        }
+    }
+
+    fn refuse_event(&mut self, why: &str) {
+        let r = &mut self.refused;
+        r.events += 1;
+        if r.first.is_none() {
+            tracing::warn!("{}: not recording events: {why}", self.path.display());
+            r.first = Some(why.to_string());
+        }
     }
 
     /// Adds the group channels of a signal list of a unit.
@@ -320,10 +374,22 @@ impl<W: Write> Sink for McapSink<W> {
     }
 
     fn state(&mut self, b: &StateBatch) -> Result<(), TelemetryError> {
-        let k = (b.run.clone(), b.unit.clone(), b.signals.clone());
-        let channels = match self.states.remove(&k) {
-            Some(c) => c,
-            None => self.add_state_channels(b)?,
+        let k = (b.run.clone(), b.unit.clone());
+        let (signals, channels) = match self.states.remove(&k) {
+            Some((signals, channels)) if signals == b.signals => (signals, channels),
+            Some(first) => {
+                self.states.insert(k, first);
+                self.refuse_batch(b, "a unit sent other columns than in its first batch");
+                return Ok(());
+            }
+            None => {
+                let needed = signal_groups(&b.signals).len() + PER_UNIT_EXTRA;
+                if self.writer()?.channels_left() < needed {
+                    self.refuse_batch(b, "the file holds as many channels as MCAP allows");
+                    return Ok(());
+                }
+                (b.signals.clone(), self.add_state_channels(b)?)
+            }
         };
         let mut buf = std::mem::take(&mut self.buf);
         let mut result = Ok(());
@@ -341,7 +407,7 @@ impl<W: Write> Sink for McapSink<W> {
             }
         }
         self.buf = buf;
-        self.states.insert(k, channels);
+        self.states.insert(k, (signals, channels));
         result.and_then(|()| self.scene(b))
     }
 
@@ -350,6 +416,10 @@ impl<W: Write> Sink for McapSink<W> {
         let (id, log_id) = match self.events.get(&k) {
             Some(ids) => *ids,
             None => {
+                if self.writer()?.channels_left() < 2 {
+                    self.refuse_event("the file holds as many channels as MCAP allows");
+                    return Ok(());
+                }
                 let topic = key(&e.run, &e.unit, StreamKind::Event);
                 let meta = BTreeMap::from([
                     ("run".to_string(), e.run.clone()),
@@ -413,9 +483,29 @@ impl<W: Write> Sink for McapSink<W> {
                 message: msg.clone(),
             });
         }
-        let Some(w) = self.writer.take() else {
+        let Some(mut w) = self.writer.take() else {
             return Ok(self.path.clone());
         };
+        if self.refused != Refused::default() {
+            let r = &self.refused;
+            tracing::warn!(
+                "{}: {} state batches ({} samples) and {} events not recorded: {}",
+                self.path.display(),
+                r.batches,
+                r.samples,
+                r.events,
+                r.first.as_deref().unwrap_or("")
+            );
+            let meta = BTreeMap::from([
+                ("batches".to_string(), r.batches.to_string()),
+                ("samples".to_string(), r.samples.to_string()),
+                ("events".to_string(), r.events.to_string()),
+                ("reason".to_string(), r.first.clone().unwrap_or_default()),
+            ]);
+            if let Err(e) = w.metadata("refused", &meta) {
+                return Err(self.fail(e));
+            }
+        }
         match w.finish() {
             Ok(_) => Ok(self.path.clone()),
             Err(e) => Err(self.fail(e)),
@@ -426,6 +516,52 @@ impl<W: Write> Sink for McapSink<W> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn batch(unit: &str, names: &[String]) -> StateBatch {
+        StateBatch {
+            run: "r".into(),
+            unit: unit.into(),
+            seq: 0,
+            signals: names.iter().map(|n| Signal::new(n, "m")).collect(),
+            time: vec![0.5],
+            values: vec![vec![1.0]; names.len()],
+        }
+    }
+
+    /// A peer that would need more channels than MCAP has, or changes a unit's columns, loses
+    /// those batches only: counted, written into the file as `refused` metadata, and the
+    /// recording before and after them is intact and readable.
+    #[test]
+    fn batches_beyond_the_channel_limit_or_with_changed_columns_are_counted_and_skipped() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sink = McapSink::create(&dir.path().join("rec.mcap")).unwrap();
+        let good = batch("good", &["com.x".to_string()]);
+        sink.state(&good).unwrap();
+        let huge: Vec<String> = (0..70_000).map(|i| format!("g{i}.x")).collect();
+        sink.state(&batch("hostile", &huge)).unwrap();
+        sink.state(&batch("good", &["zmp".to_string()])).unwrap();
+        sink.state(&good).unwrap();
+        assert_eq!(sink.refused().batches, 2);
+        assert_eq!(sink.refused().samples, 2);
+        let path = sink.finish().unwrap();
+        let bytes = std::fs::read(path).unwrap();
+        let msgs: Vec<_> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .collect::<Result<_, _>>()
+            .unwrap();
+        assert_eq!(msgs.len(), 2);
+        assert!(msgs
+            .iter()
+            .all(|m| m.channel.topic == "ipm/r/good/state/com"));
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        let index = summary
+            .metadata_indexes
+            .iter()
+            .find(|m| m.name == "refused")
+            .expect("a refused record");
+        let refused = mcap::read::metadata(&bytes, index).unwrap();
+        assert_eq!(refused.metadata["batches"], "2");
+    }
 
     #[test]
     fn one_protobuf_channel_per_group_with_the_signal_names() {

@@ -216,7 +216,12 @@ impl<W: Write> McapWriter<W> {
         self.schemas.len() as u16
     }
 
-    /// Adds a channel (ids from 0).
+    /// How many more channels fit (ids are `u16`).
+    pub fn channels_left(&self) -> usize {
+        (usize::from(u16::MAX) + 1).saturating_sub(self.channels.len())
+    }
+
+    /// Adds a channel; its id. Fails beyond the 65536 ids MCAP's `u16` allows.
     pub fn add_channel(
         &mut self,
         schema_id: u16,

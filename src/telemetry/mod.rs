@@ -2,7 +2,7 @@
 //! recorder and the files): run-loop samples streamed over Zenoh and recorded to MCAP
 //! and Rerun files.
 //!
-//! - [`format`](mod@format): the versioned wire format (binary state batches; events and run parameters in JSON).
+//! - [`format`](mod@format): the versioned stream format (binary state batches; events and run parameters in JSON).
 //! - [`keys`]: the key space `ipm/<run>/<unit>/{state,event,params}`.
 //! - [`session`]: Zenoh sessions with loopback-only, scouting-off defaults.
 //! - [`publisher`]: [`Publisher`], an [`crate::run::Observer`] that never blocks or fails the

@@ -8,7 +8,7 @@
 //! It is `Send`, starts Zenoh only when constructed (an FMU builds one only when its telemetry
 //! is switched on) and frees everything at `close` or drop.
 
-use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
+use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -17,13 +17,10 @@ use serde_json::Value;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
-use super::format::{
-    encode_event, encode_params, encode_state, Event, EventKind, RunParams, Signal,
-};
+use super::format::{encode_event, encode_params, encode_state, Event, EventKind, Signal};
 use super::keys::{check_chunk, key, StreamKind};
-use super::rows::{RowBlock, RowBuffer};
+use super::rows::{Destination, RowBlock, UnitStream};
 use super::session::{Role, TelemetrySession, ZenohOptions};
-use super::signals::EventDetector;
 use super::TelemetryError;
 use crate::run::{Observer, Sample};
 
@@ -96,19 +93,41 @@ enum Outgoing {
 /// Streams one unit's samples and events on `ipm/<run>/<unit>/{state,event}` and serves its
 /// parameters on `ipm/<run>/<unit>/params`.
 pub struct Publisher {
-    rows: RowBuffer,
-    run: String,
-    unit: String,
-    detector: EventDetector,
-    event_seq: u64,
+    stream: UnitStream,
+    queue: Queue,
     batch_started: Option<Instant>,
     max_delay: Duration,
     close_timeout: Duration,
-    tx: Option<SyncSender<Outgoing>>,
     done: Option<Receiver<PublisherStats>>,
     worker: Option<JoinHandle<()>>,
     own_session: Option<TelemetrySession>,
+}
+
+/// The publisher's end of the queue to its sender thread: the [`Destination`] of its stream.
+/// It never blocks: what does not fit is counted as dropped.
+struct Queue {
+    tx: Option<SyncSender<Outgoing>>,
     stats: PublisherStats,
+}
+
+impl Destination for Queue {
+    fn rows(&mut self, block: RowBlock) {
+        let n = block.len() as u64;
+        let sent = self
+            .tx
+            .as_ref()
+            .is_some_and(|tx| tx.try_send(Outgoing::State(block)).is_ok());
+        if !sent {
+            self.stats.samples_dropped += n;
+        }
+    }
+    fn event(&mut self, event: Event) {
+        if let Some(tx) = &self.tx {
+            if tx.try_send(Outgoing::Event(event)).is_err() {
+                self.stats.events_dropped += 1;
+            }
+        }
+    }
 }
 
 impl Publisher {
@@ -153,13 +172,8 @@ impl Publisher {
         let state = declare(state_key.clone())?;
         let events = declare(key(run, unit, StreamKind::Event))?;
         let params_key = key(run, unit, StreamKind::Params);
-        let announce = encode_params(&RunParams {
-            run: run.to_string(),
-            unit: unit.to_string(),
-            signals: signals.clone(),
-            params,
-            software: super::software(),
-        });
+        let stream = UnitStream::new(run, unit, signals, config.batch_len);
+        let announce = encode_params(&stream.announcement(params));
         let served = announce.clone();
         let reply_key = params_key.clone();
         let queryable = z
@@ -225,65 +239,49 @@ impl Publisher {
             })
             .map_err(|e| TelemetryError::Zenoh(format!("starting the sender thread: {e}")))?;
         Ok(Self {
-            rows: RowBuffer::new(run, unit, signals, config.batch_len),
-            run: run.to_string(),
-            unit: unit.to_string(),
-            detector: EventDetector::default(),
-            event_seq: 0,
+            stream,
+            queue: Queue {
+                tx: Some(tx),
+                stats,
+            },
             batch_started: None,
             max_delay: config.max_delay,
             close_timeout: config.close_timeout,
-            tx: Some(tx),
             done: Some(done_rx),
             worker: Some(worker),
             own_session: None,
-            stats,
         })
     }
 
     /// The signals, in column order.
     pub fn signals(&self) -> &[Signal] {
-        self.rows.signals()
+        self.stream.signals()
     }
 
     /// Adds one sample given as values in signal order (engines and FMUs that read their
     /// variables themselves). Never blocks on the network.
     pub fn push(&mut self, time: f64, values: &[f64]) {
         self.note_sample();
-        self.rows.push(time, values);
-        self.maybe_send();
+        self.stream.push(time, values, &mut self.queue);
+        self.after_sample();
     }
 
     /// Sends an event now (after the samples buffered so far). Never blocks on the network.
     pub fn event(&mut self, time: f64, kind: EventKind, detail: &str) {
-        self.flush();
-        let e = Event {
-            run: self.run.clone(),
-            unit: self.unit.clone(),
-            seq: self.event_seq,
-            time,
-            kind,
-            detail: detail.to_string(),
-        };
-        self.event_seq += 1;
-        if let Some(tx) = &self.tx {
-            if tx.try_send(Outgoing::Event(e)).is_err() {
-                self.stats.events_dropped += 1;
-            }
-        }
+        self.batch_started = None;
+        self.stream
+            .event(time, kind, detail.to_string(), &mut self.queue);
     }
 
     /// Sends the buffered samples now, however few.
     pub fn flush(&mut self) {
         self.batch_started = None;
-        if let Some(b) = self.rows.take_block() {
-            self.enqueue(b);
-        }
+        self.stream.flush(&mut self.queue);
     }
 
     /// Counters so far (sent counts arrive with [`Publisher::close`]).
     pub fn stats(&self) -> &PublisherStats {
-        &self.stats
+        &self.queue.stats
     }
 
     /// Sends what is buffered, waits up to `close_timeout` for the queue to drain, closes its
@@ -294,8 +292,8 @@ impl Publisher {
 
     fn shutdown(&mut self) -> PublisherStats {
         self.flush();
-        drop(self.tx.take());
-        let mut stats = self.stats.clone();
+        drop(self.queue.tx.take());
+        let mut stats = self.queue.stats.clone();
         if let Some(done) = self.done.take() {
             match done.recv_timeout(self.close_timeout) {
                 Ok(w) => {
@@ -319,39 +317,32 @@ impl Publisher {
         if let Some(s) = self.own_session.take() {
             s.close();
         }
-        self.stats = stats.clone();
+        self.queue.stats = stats.clone();
         stats
     }
 
     fn note_sample(&mut self) {
-        self.stats.samples += 1;
         if self.batch_started.is_none() {
             self.batch_started = Some(Instant::now());
         }
     }
 
-    fn maybe_send(&mut self) {
+    /// Counts the sample; sends a batch that has waited `max_delay` however few rows it holds
+    /// (the stream itself sends full ones).
+    fn after_sample(&mut self) {
+        self.queue.stats.samples = self.stream.samples();
+        let buffered = self.stream.buffered();
+        if buffered == 0 {
+            self.batch_started = None;
+            return;
+        }
         // Checking the clock costs ~20 ns: do it once every 64 samples only.
-        let late = self.rows.len().is_multiple_of(64)
+        let late = buffered.is_multiple_of(64)
             && self
                 .batch_started
                 .is_some_and(|t| t.elapsed() >= self.max_delay);
-        if self.rows.is_full() || late {
+        if late {
             self.flush();
-        }
-    }
-
-    fn enqueue(&mut self, b: RowBlock) {
-        let n = b.len() as u64;
-        let Some(tx) = &self.tx else {
-            self.stats.samples_dropped += n;
-            return;
-        };
-        match tx.try_send(Outgoing::State(b)) {
-            Ok(()) => {}
-            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
-                self.stats.samples_dropped += n;
-            }
         }
     }
 }
@@ -372,25 +363,21 @@ impl Observer for Publisher {
     /// it. Events go first so that a recorder holding a unit's last sample has every event
     /// up to it (Zenoh keeps one session's order at one priority).
     fn on_sample(&mut self, sample: &Sample) {
-        let events: Vec<EventKind> = self.detector.detect(sample).collect();
-        for kind in events {
-            self.event(sample.time, kind, "");
-        }
         self.note_sample();
-        self.rows.push_sample(sample);
-        self.maybe_send();
+        self.stream.sample(sample, &mut self.queue);
+        self.after_sample();
     }
 }
 
 impl Drop for Publisher {
     fn drop(&mut self) {
-        if self.tx.is_some() {
+        if self.queue.tx.is_some() {
             let s = self.shutdown();
             if s.samples_dropped > 0 {
                 tracing::warn!(
                     "telemetry {}/{}: {} of {} samples not sent",
-                    self.run,
-                    self.unit,
+                    self.stream.run(),
+                    self.stream.unit(),
                     s.samples_dropped,
                     s.samples
                 );

@@ -10,7 +10,7 @@
 
 use std::collections::HashMap;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -184,17 +184,22 @@ pub struct RecorderConfig {
     pub zenoh: ZenohOptions,
     /// Messages queued between Zenoh and the files before back-pressure.
     pub queue_len: usize,
+    /// Payload bytes queued between Zenoh and the files before back-pressure (a few huge
+    /// messages must not take the memory many small ones would not); one message larger than
+    /// this still passes, alone.
+    pub queue_bytes: usize,
     /// Wall time between checkpoints of the files.
     pub checkpoint_every: Duration,
 }
 
 impl RecorderConfig {
-    /// Defaults: 1024 queued messages, a checkpoint every second.
+    /// Defaults: 1024 queued messages of at most 64 MiB in all, a checkpoint every second.
     pub fn new(key_expr: impl Into<String>) -> Self {
         Self {
             key_expr: key_expr.into(),
             zenoh: ZenohOptions::default(),
             queue_len: 1024,
+            queue_bytes: 64 << 20,
             checkpoint_every: Duration::from_secs(1),
         }
     }
@@ -208,36 +213,78 @@ pub struct Recorder {
     subscriber: Option<zenoh::pubsub::Subscriber<()>>,
     tx: SyncSender<Incoming>,
     rx: Receiver<Incoming>,
+    /// Payload bytes in the queue now (the subscriber adds, the recording loop subtracts).
+    queued_bytes: Arc<AtomicUsize>,
+    /// Set when the loop stops reading: a subscriber waiting for room gives up waiting.
+    closing: Arc<AtomicBool>,
     ingest: Ingest,
     checkpoint_every: Duration,
 }
 
 impl Recorder {
-    /// Opens the session and subscribes.
-    pub fn start(config: &RecorderConfig, sinks: Sinks) -> Result<Self, TelemetryError> {
+    /// Opens the session and subscribes. A recorder that cannot start leaves no file behind:
+    /// the sinks' files (created already) are removed again.
+    pub fn start(config: &RecorderConfig, mut sinks: Sinks) -> Result<Self, TelemetryError> {
+        let queued_bytes = Arc::new(AtomicUsize::new(0));
+        let closing = Arc::new(AtomicBool::new(false));
+        match Self::subscribe(config, Arc::clone(&queued_bytes), Arc::clone(&closing)) {
+            Ok((session, subscriber, tx, rx)) => Ok(Self {
+                session,
+                subscriber: Some(subscriber),
+                tx,
+                rx,
+                queued_bytes,
+                closing,
+                ingest: Ingest::new(sinks),
+                checkpoint_every: config.checkpoint_every,
+            }),
+            Err(e) => {
+                sinks.discard();
+                Err(e)
+            }
+        }
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn subscribe(
+        config: &RecorderConfig,
+        queued_bytes: Arc<AtomicUsize>,
+        closing: Arc<AtomicBool>,
+    ) -> Result<
+        (
+            TelemetrySession,
+            zenoh::pubsub::Subscriber<()>,
+            SyncSender<Incoming>,
+            Receiver<Incoming>,
+        ),
+        TelemetryError,
+    > {
         let session = TelemetrySession::open(&config.zenoh, Role::Recorder)?;
         let (tx, rx) = mpsc::sync_channel::<Incoming>(config.queue_len.max(1));
         let cb_tx = tx.clone();
+        let limit = config.queue_bytes.max(1);
         let subscriber = session
             .session
             .declare_subscriber(config.key_expr.clone())
             .callback(move |s| {
+                let n = s.payload().len();
+                // Blocking here when the queue is full (in messages or bytes) is the
+                // back-pressure we want: Zenoh then holds the publisher back.
+                while queued_bytes.load(Ordering::Acquire) > 0
+                    && queued_bytes.load(Ordering::Acquire) + n > limit
+                    && !closing.load(Ordering::Acquire)
+                {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                queued_bytes.fetch_add(n, Ordering::AcqRel);
                 let payload = s.payload().to_bytes().into_owned();
-                // Blocking here when the queue is full is the back-pressure we want.
                 let _ = cb_tx.send((s.key_expr().as_str().to_string(), payload));
             })
             .wait()
             .map_err(|e| {
                 TelemetryError::Zenoh(format!("subscribing to `{}`: {e}", config.key_expr))
             })?;
-        Ok(Self {
-            session,
-            subscriber: Some(subscriber),
-            tx,
-            rx,
-            ingest: Ingest::new(sinks),
-            checkpoint_every: config.checkpoint_every,
-        })
+        Ok((session, subscriber, tx, rx))
     }
 
     /// Counters so far.
@@ -248,6 +295,7 @@ impl Recorder {
     fn ask_params(&self, run: &str, unit: &str) {
         let key = keys::key(run, unit, StreamKind::Params);
         let tx = self.tx.clone();
+        let queued = Arc::clone(&self.queued_bytes);
         let asked = self
             .session
             .session
@@ -255,7 +303,15 @@ impl Recorder {
             .callback(move |reply| {
                 if let Ok(s) = reply.result() {
                     let payload = s.payload().to_bytes().into_owned();
-                    let _ = tx.try_send((s.key_expr().as_str().to_string(), payload));
+                    let n = payload.len();
+                    // Counted like a subscribed message, since the loop subtracts every one.
+                    queued.fetch_add(n, Ordering::AcqRel);
+                    if tx
+                        .try_send((s.key_expr().as_str().to_string(), payload))
+                        .is_err()
+                    {
+                        queued.fetch_sub(n, Ordering::AcqRel);
+                    }
                 }
             })
             .wait();
@@ -265,6 +321,7 @@ impl Recorder {
     }
 
     fn handle(&mut self, (key, payload): Incoming) -> Result<(), TelemetryError> {
+        self.queued_bytes.fetch_sub(payload.len(), Ordering::AcqRel);
         if let Some((run, unit)) = self.ingest.handle(&key, &payload)? {
             self.ask_params(&run, &unit);
         }
@@ -301,6 +358,7 @@ impl Recorder {
                 }
             }
         };
+        self.closing.store(true, Ordering::Release);
         if let Some(s) = self.subscriber.take() {
             let _ = s.undeclare().wait();
         }

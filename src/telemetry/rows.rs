@@ -1,12 +1,133 @@
-//! Collects samples of one unit into [`StateBatch`]es. The simulation thread only appends a
-//! row to one flat buffer (a few ns); turning rows into the format's columns happens on the
-//! thread that sends or writes them ([`RowBlock::into_batch`]). Used by the Zenoh publisher
-//! and by direct recording alike.
+//! One unit's stream, the one path every recording takes: [`UnitStream`] batches a unit's
+//! samples and numbers its events, in stream order, and hands both to a [`Destination`] (the
+//! Zenoh publisher's sender, a file sink). The run loop, the FMU, the walking run and the
+//! co-simulation master all feed it the same way while they run.
+//!
+//! The simulation thread only appends a row to one flat buffer (a few ns); turning rows into
+//! the format's columns happens on the thread that sends or writes them
+//! ([`RowBlock::into_batch`]).
+
+use serde_json::Value;
 
 use crate::run::Sample;
 
-use super::format::{Signal, StateBatch};
-use super::signals::{sample_slot, sample_values};
+use super::format::{Event, EventKind, RunParams, Signal, StateBatch};
+use super::signals::{sample_slot, sample_values, EventDetector};
+
+/// Where a [`UnitStream`] hands its batches and events, in stream order.
+pub trait Destination {
+    /// A block of samples.
+    fn rows(&mut self, block: RowBlock);
+    /// An event (every row before it was handed over first).
+    fn event(&mut self, event: Event);
+}
+
+/// One unit's samples and events on their way to a [`Destination`]: rows are batched, events
+/// numbered, and an event always follows the rows before it (so a reader holding a unit's last
+/// sample has every event up to it).
+#[derive(Debug, Clone)]
+pub struct UnitStream {
+    rows: RowBuffer,
+    detector: EventDetector,
+    event_seq: u64,
+    samples: u64,
+}
+
+impl UnitStream {
+    /// The stream of unit `unit` of run `run`: `signals` are its columns, `batch` samples go in
+    /// one batch.
+    pub fn new(run: &str, unit: &str, signals: Vec<Signal>, batch: usize) -> Self {
+        Self {
+            rows: RowBuffer::new(run, unit, signals, batch),
+            detector: EventDetector::default(),
+            event_seq: 0,
+            samples: 0,
+        }
+    }
+
+    /// The announcement of the stream: its columns and `params` (a JSON object).
+    pub fn announcement(&self, params: Value) -> RunParams {
+        RunParams {
+            run: self.rows.run.clone(),
+            unit: self.rows.unit.clone(),
+            signals: self.rows.signals.clone(),
+            params,
+            software: super::software(),
+        }
+    }
+
+    /// The run id.
+    pub fn run(&self) -> &str {
+        &self.rows.run
+    }
+
+    /// The unit name.
+    pub fn unit(&self) -> &str {
+        &self.rows.unit
+    }
+
+    /// The signals, in column order.
+    pub fn signals(&self) -> &[Signal] {
+        self.rows.signals()
+    }
+
+    /// Samples taken so far.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// Samples buffered, not yet handed over.
+    pub fn buffered(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// One sample given as values in signal order (missing values become NaN).
+    pub fn push(&mut self, time: f64, values: &[f64], to: &mut impl Destination) {
+        self.samples += 1;
+        self.rows.push(time, values);
+        self.hand_over_if_full(to);
+    }
+
+    /// A run-loop sample: first the events it implies (push start/end, recovered, fallen),
+    /// then its row.
+    pub fn sample(&mut self, s: &Sample, to: &mut impl Destination) {
+        let kinds: Vec<EventKind> = self.detector.detect(s).collect();
+        for kind in kinds {
+            self.event(s.time, kind, String::new(), to);
+        }
+        self.samples += 1;
+        self.rows.push_sample(s);
+        self.hand_over_if_full(to);
+    }
+
+    /// An event now, after the rows buffered so far.
+    pub fn event(&mut self, time: f64, kind: EventKind, detail: String, to: &mut impl Destination) {
+        self.flush(to);
+        let e = Event {
+            run: self.rows.run.clone(),
+            unit: self.rows.unit.clone(),
+            seq: self.event_seq,
+            time,
+            kind,
+            detail,
+        };
+        self.event_seq += 1;
+        to.event(e);
+    }
+
+    /// Hands over the buffered rows now, however few.
+    pub fn flush(&mut self, to: &mut impl Destination) {
+        if let Some(b) = self.rows.take_block() {
+            to.rows(b);
+        }
+    }
+
+    fn hand_over_if_full(&mut self, to: &mut impl Destination) {
+        if self.rows.is_full() {
+            self.flush(to);
+        }
+    }
+}
 
 /// Builds batches of a fixed signal list.
 #[derive(Debug, Clone)]

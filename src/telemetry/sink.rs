@@ -8,6 +8,7 @@ use std::sync::{mpsc, Arc, Mutex};
 use std::thread::JoinHandle;
 
 use super::format::{Event, RunParams, StateBatch};
+use super::rows::{Destination, RowBlock};
 use super::TelemetryError;
 
 /// A destination for telemetry messages.
@@ -22,6 +23,52 @@ pub trait Sink {
     fn checkpoint(&mut self) -> Result<(), TelemetryError>;
     /// Completes the file (index, footer); returns its path.
     fn finish(&mut self) -> Result<PathBuf, TelemetryError>;
+}
+
+/// A [`Sink`] as the [`Destination`] of unit streams (direct recording: the study's chosen
+/// runs, the walking run, the co-simulation master). The first sink error is kept and later
+/// messages are dropped, so the simulation feeding it never fails; [`SinkOut::finish`] reports
+/// it.
+pub struct SinkOut<'a> {
+    sink: &'a mut dyn Sink,
+    error: Option<TelemetryError>,
+}
+
+impl<'a> SinkOut<'a> {
+    /// Writes into `sink`.
+    pub fn new(sink: &'a mut dyn Sink) -> Self {
+        Self { sink, error: None }
+    }
+
+    /// Announces a unit's stream ([`super::rows::UnitStream::announcement`]).
+    pub fn params(&mut self, p: &RunParams) {
+        if self.error.is_none() {
+            self.error = self.sink.params(p).err();
+        }
+    }
+
+    /// Whether a write has failed (what follows is dropped).
+    pub fn failed(&self) -> bool {
+        self.error.is_some()
+    }
+
+    /// The first error, if any write failed.
+    pub fn finish(self) -> Result<(), TelemetryError> {
+        self.error.map_or(Ok(()), Err)
+    }
+}
+
+impl Destination for SinkOut<'_> {
+    fn rows(&mut self, block: RowBlock) {
+        if self.error.is_none() {
+            self.error = self.sink.state(&block.into_batch()).err();
+        }
+    }
+    fn event(&mut self, event: Event) {
+        if self.error.is_none() {
+            self.error = self.sink.event(&event).err();
+        }
+    }
 }
 
 /// Messages queued per sink thread before the sender waits (back-pressure).
@@ -190,6 +237,22 @@ impl Sinks {
         match first {
             Some(e) => Err(e),
             None => Ok(paths),
+        }
+    }
+}
+
+impl Sinks {
+    /// Ends every sink and removes the files they made (nothing was recorded into them: a
+    /// command that could not start leaves no stub behind).
+    pub fn discard(&mut self) {
+        for w in &mut self.workers {
+            if let Ok(path) = w.finish() {
+                if path.is_file() {
+                    if let Err(e) = std::fs::remove_file(&path) {
+                        tracing::warn!("removing {}: {e}", path.display());
+                    }
+                }
+            }
         }
     }
 }

@@ -5,9 +5,9 @@
 
 use serde_json::{json, Value};
 
-use super::format::{Event, EventKind, RunParams, Signal};
-use super::rows::RowBuffer;
-use super::sink::Sink;
+use super::format::{EventKind, Signal};
+use super::rows::UnitStream;
+use super::sink::{Sink, SinkOut};
 use super::TelemetryError;
 use crate::engine::unit::EngineUnit;
 use crate::unit::{vr_named, Causality, VarType};
@@ -82,39 +82,20 @@ pub fn record_walking_push(
     for (name, v) in crate::params::Params::default().entries() {
         params.insert(name.into(), json!(v));
     }
-    sink.params(&RunParams {
-        run: run.into(),
-        unit: unit.into(),
-        signals: signals.clone(),
-        params: Value::Object(params),
-        software: super::software(),
-    })?;
+    let mut stream = UnitStream::new(run, unit, signals, BATCH);
+    let mut out = SinkOut::new(sink);
+    out.params(&stream.announcement(Value::Object(params)));
     engine.initialize(0.0).map_err(engine_error)?;
     let vrs: Vec<u32> = outputs.iter().map(|(vr, _)| *vr).collect();
     let mut values = vec![0.0; vrs.len() + 2];
-    let mut rows = RowBuffer::new(run, unit, signals, BATCH);
-    let mut seq = 0;
-    let mut event = |sink: &mut dyn Sink, rows: &mut RowBuffer, time, kind, detail: String| {
-        if let Some(b) = rows.take() {
-            sink.state(&b)?;
-        }
-        let e = Event {
-            run: run.into(),
-            unit: unit.into(),
-            seq,
-            time,
-            kind,
-            detail,
-        };
-        seq += 1;
-        sink.event(&e)
-    };
     let read_int = |e: &EngineUnit, vr: Option<u32>| vr.and_then(|vr| e.get_integer(vr).ok());
     let (mut steps, mut strategy) = (read_int(&engine, steps_vr), read_int(&engine, strategy_vr));
     let n = (push.seconds / push.step).round() as u64;
     let mut pushing = false;
-    let mut samples = 0;
     for k in 0..n {
+        if out.failed() {
+            break;
+        }
         let t = k as f64 * push.step;
         let on = t >= push.at - 1e-12 && t < push.at + push.duration - 1e-12;
         if on != pushing {
@@ -124,7 +105,7 @@ pub fn record_walking_push(
                 EventKind::PushEnd
             };
             let detail = format!("{} N, {} N", push.force.0, push.force.1);
-            event(sink, &mut rows, t, kind, detail)?;
+            stream.event(t, kind, detail, &mut out);
             pushing = on;
         }
         let (px, py) = if on { push.force } else { (0.0, 0.0) };
@@ -140,30 +121,23 @@ pub fn record_walking_push(
         let (s, g) = (read_int(&engine, steps_vr), read_int(&engine, strategy_vr));
         if s != steps {
             let detail = format!("step {}", s.unwrap_or(0));
-            event(sink, &mut rows, now, EventKind::StepPlaced, detail)?;
+            stream.event(now, EventKind::StepPlaced, detail, &mut out);
             steps = s;
         }
         if g != strategy {
             let name = strategy_name(&engine);
-            event(sink, &mut rows, now, EventKind::StrategySwitch, name)?;
+            stream.event(now, EventKind::StrategySwitch, name, &mut out);
             strategy = g;
         }
-        rows.push(now, &values);
-        samples += 1;
-        if rows.is_full() {
-            if let Some(b) = rows.take() {
-                sink.state(&b)?;
-            }
-        }
+        stream.push(now, &values, &mut out);
         if let Some((time, why)) = report.fell {
-            event(sink, &mut rows, time, EventKind::Fallen, why.to_string())?;
+            stream.event(time, EventKind::Fallen, why.to_string(), &mut out);
             break;
         }
     }
-    if let Some(b) = rows.take() {
-        sink.state(&b)?;
-    }
-    Ok(samples)
+    stream.flush(&mut out);
+    out.finish()?;
+    Ok(stream.samples())
 }
 
 fn strategy_name(engine: &EngineUnit) -> String {

@@ -1,16 +1,31 @@
 //! The model unit's snapshot bytes: its configuration, inputs and every field of the
-//! simulator, in a fixed order (see [`super::codec`]). The model inside the simulator is not
+//! simulator, in a fixed order (see [`crate::codec`]). The model inside the simulator is not
 //! written: it is a pure function of the model kind and the simulator's parameters, rebuilt on
 //! reading. Decoding validates every value and names the first problem.
 
-use super::codec::{Fail, Reader, Writer};
 use super::model::{parse_control, ModelUnit};
 use super::Snapshot;
 use super::{vr_named, VarType};
-use crate::model::MAX_STATES;
+use crate::codec::{CodecError, Reader, Writer};
+use crate::model::{Input, MAX_STATES};
 use crate::models::{Model, ModelKind};
 use crate::run::{Control, FallReason, Monitor, Outcome, Simulator};
 use crate::strategy::{balance, StrategySet};
+
+/// Inputs set through the variable table are finite; a state holding others was not made here.
+fn finite_input(u: &Input, what: &str) -> Result<(), CodecError> {
+    let Input {
+        cop,
+        tau_w,
+        zdd,
+        push,
+    } = *u;
+    if [cop, tau_w, zdd, push].iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(CodecError::invalid(what, "not all finite"))
+    }
+}
 
 fn kind_tag(kind: ModelKind) -> u8 {
     kind.info().tag
@@ -30,7 +45,7 @@ fn encode_simulator(w: &mut Writer, sim: &Simulator) {
         memory,
         monitor,
     } = sim;
-    w.params(params);
+    w.put(params);
     match control {
         Control::Strategy(set) => {
             w.u8(0);
@@ -52,8 +67,8 @@ fn encode_simulator(w: &mut Writer, sim: &Simulator) {
     }
     w.f64(*t0);
     w.u64(*steps);
-    w.input(external);
-    w.input(applied);
+    w.put(external);
+    w.put(applied);
     let balance::Memory { bang } = *memory;
     w.u8(bang as u8);
     let Monitor {
@@ -79,7 +94,7 @@ fn encode_simulator(w: &mut Writer, sim: &Simulator) {
         Outcome::Fallen { time, reason } => {
             w.u8(2);
             w.f64(time);
-            w.u8(reason as u8);
+            w.put(&reason);
         }
     }
     w.bool(at_rest);
@@ -89,17 +104,10 @@ fn encode_simulator(w: &mut Writer, sim: &Simulator) {
     w.u64(clamped_inputs);
 }
 
-const REASONS: [FallReason; 5] = [
-    FallReason::CapturePointBeyondReach,
-    FallReason::ComFarOutsideFoot,
-    FallReason::FlywheelAngleLimit,
-    FallReason::HeightRange,
-    FallReason::NotFinite,
-];
-
-fn decode_simulator(r: &mut Reader<'_>, kind: ModelKind) -> Result<Simulator, Fail> {
-    let params = r.params("simulator parameters")?;
-    let model = Model::new(kind, &params).map_err(|e| format!("simulator parameters: {e}"))?;
+fn decode_simulator(r: &mut Reader<'_>, kind: ModelKind) -> Result<Simulator, CodecError> {
+    let params = r.get("simulator parameters")?;
+    let model = Model::new(kind, &params)
+        .map_err(|e| CodecError::invalid("simulator parameters", e.to_string()))?;
     let tag = r.u8("control")?;
     let set = StrategySet {
         ankle: r.bool("control")?,
@@ -108,15 +116,19 @@ fn decode_simulator(r: &mut Reader<'_>, kind: ModelKind) -> Result<Simulator, Fa
     };
     let control = match tag {
         0 => {
-            set.check(kind).map_err(|e| format!("control: {e}"))?;
+            set.check(kind)
+                .map_err(|e| CodecError::invalid("control", e.to_string()))?;
             Control::Strategy(set)
         }
         1 => Control::External,
-        t => return Err(format!("control: unknown tag {t}")),
+        t => return Err(CodecError::invalid("control", format!("unknown tag {t}"))),
     };
     let n = r.u32("state size")? as usize;
     if n != MAX_STATES {
-        return Err(format!("state size {n}, this build has {MAX_STATES}"));
+        return Err(CodecError::invalid(
+            "state size",
+            format!("{n}, this build has {MAX_STATES}"),
+        ));
     }
     let mut state = crate::model::State::zeros();
     for v in state.iter_mut() {
@@ -125,25 +137,30 @@ fn decode_simulator(r: &mut Reader<'_>, kind: ModelKind) -> Result<Simulator, Fa
     }
     let t0 = r.finite("t0")?;
     let steps = r.u64("steps")?;
-    let external = r.input("external input", true)?;
-    let applied = r.input("applied input", false)?;
+    let external: Input = r.get("external input")?;
+    finite_input(&external, "external input")?;
+    // Any value: a fallen run's last input is restored exactly as it was.
+    let applied = r.get("applied input")?;
     let bang = r.u8("controller memory")? as i8;
     if !(-1..=1).contains(&bang) {
-        return Err(format!("controller memory: bang {bang} is not -1, 0 or 1"));
+        return Err(CodecError::invalid(
+            "controller memory",
+            format!("bang {bang} is not -1, 0 or 1"),
+        ));
     }
     let outcome_tag = r.u8("outcome")?;
     let time = r.f64("outcome time")?;
-    let reason = r.u8("fall reason")?;
+    let reason_code = r.u8("fall reason")?;
     let outcome = match outcome_tag {
         0 => Outcome::Running,
         1 => Outcome::Recovered { time },
         2 => Outcome::Fallen {
             time,
-            reason: *REASONS
-                .get(usize::from(reason))
-                .ok_or_else(|| format!("fall reason: unknown tag {reason}"))?,
+            reason: FallReason::from_code(reason_code).ok_or_else(|| {
+                CodecError::invalid("fall reason", format!("unknown code {reason_code}"))
+            })?,
         },
-        t => return Err(format!("outcome: unknown tag {t}")),
+        t => return Err(CodecError::invalid("outcome", format!("unknown tag {t}"))),
     };
     let at_rest = r.bool("at rest")?;
     let peaks = [
@@ -180,20 +197,20 @@ impl Snapshot for ModelUnit {
     fn write_snapshot(&self, out: &mut Vec<u8>) {
         encode_unit(self, out);
     }
-    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String> {
-        decode_unit(bytes, self)
+    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, CodecError> {
+        decode_unit(bytes, self).map_err(|e| e.inside("model unit"))
     }
 }
 
 fn encode_unit(unit: &ModelUnit, out: &mut Vec<u8>) {
     let mut w = Writer(std::mem::take(out));
     w.u8(kind_tag(unit.kind));
-    w.params(&unit.params);
+    w.put(&unit.params);
     w.f64(unit.x0);
     w.f64(unit.xd0);
     w.text(&unit.strategy);
     w.bool(unit.stop_on_fall);
-    w.input(&unit.input);
+    w.put(&unit.input);
     w.f64(unit.anchor);
     match &unit.sim {
         Some(sim) => {
@@ -216,29 +233,32 @@ fn encode_unit(unit: &ModelUnit, out: &mut Vec<u8>) {
 }
 
 /// Reads a unit of `template`'s model from `bytes` (all of them).
-fn decode_unit(bytes: &[u8], template: &ModelUnit) -> Result<ModelUnit, Fail> {
+fn decode_unit(bytes: &[u8], template: &ModelUnit) -> Result<ModelUnit, CodecError> {
     let mut r = Reader::new(bytes);
     let kind = template.kind;
     let tag = r.u8("model")?;
     if tag != kind_tag(kind) {
-        return Err(format!(
-            "the state is of model tag {tag}, this instance is {kind}"
+        return Err(CodecError::invalid(
+            "model",
+            format!("the state is of model tag {tag}, this instance is {kind}"),
         ));
     }
     let mut unit = template.clone();
-    unit.params = r.params("parameters")?;
+    unit.params = r.get("parameters")?;
     // Written through the table, so the initial conditions are checked as on any write.
     for what in ["init.x0", "init.xd0"] {
         let value = r.f64(what)?;
         let vr = vr_named(unit.variables(), VarType::Real, what);
-        let vr = vr.ok_or_else(|| format!("{what}: not in the variable table"))?;
-        unit.set_real(vr, value, false).map_err(|e| e.to_string())?;
+        let vr = vr.ok_or_else(|| CodecError::invalid(what, "not in the variable table"))?;
+        unit.set_real(vr, value, false)
+            .map_err(|e| CodecError::invalid(what, e.to_string()))?;
     }
     let strategy = r.text("strategy")?;
-    parse_control(kind, &strategy).map_err(|e| format!("strategy: {e}"))?;
+    parse_control(kind, &strategy).map_err(|e| CodecError::invalid("strategy", e.to_string()))?;
     unit.strategy = strategy;
     unit.stop_on_fall = r.bool("stop_on_fall")?;
-    unit.input = r.input("inputs", true)?;
+    unit.input = r.get("inputs")?;
+    finite_input(&unit.input, "inputs")?;
     unit.anchor = r.finite("anchor")?;
     unit.sim = if r.bool("simulator present")? {
         Some(decode_simulator(&mut r, kind)?)

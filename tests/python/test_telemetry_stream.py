@@ -294,6 +294,24 @@ def test_restart_writes_a_new_file_and_never_overwrites(tmp_path):
     th.mcap_messages(tmp_path / "rec-1.mcap")  # finished cleanly, readable
 
 
+def test_a_recorder_that_cannot_start_leaves_no_file_and_no_numbered_names(tmp_path):
+    import socket
+    import subprocess
+
+    # The port is taken (a listening socket of ours), so Zenoh cannot listen there.
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        for _ in range(2):
+            r = subprocess.run([str(th.ipm_binary()), "record", "--mcap", tmp_path / "rec.mcap", "--rrd",
+                                tmp_path / "rec.rrd", "--listen", f"tcp/127.0.0.1:{port}", "--samples", "0"],
+                               capture_output=True, text=True, timeout=60)
+            assert r.returncode != 0, r.stdout
+            assert "error" in r.stderr.lower(), r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
 def test_malformed_and_foreign_messages_are_counted_and_skipped_and_sigterm_finishes(tmp_path):
     import zenoh
 

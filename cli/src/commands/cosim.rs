@@ -58,7 +58,7 @@ pub fn run_and_record(
     let mut recording = sinks.as_mut().map(|s| Recording::new(s, run));
     // The FMUs are extracted below the system's temporary folder (TMPDIR) and removed at the end.
     let res = run_system_recorded(spec, csv, &std::env::temp_dir(), stop, recording.as_mut());
-    let (samples, failed) = recording.map_or((0, None), |r| (r.samples, r.error));
+    let (samples, failed) = recording.map_or((0, None), Recording::finish);
     if let Some(mut sinks) = sinks {
         let files = sinks.finish_all();
         if samples == 0 {

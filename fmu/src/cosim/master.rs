@@ -30,10 +30,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::connections::{ConnectionError, SystemSpec};
 use super::description::{ScalarVariable, VarKind};
 use super::importer::{Fmu, FmuInstance, ImportError};
-use ipm::telemetry::format::{RunParams, Signal};
+use ipm::telemetry::format::Signal;
 use ipm::telemetry::keys::sanitize;
-use ipm::telemetry::rows::RowBuffer;
-use ipm::telemetry::sink::Sink;
+use ipm::telemetry::rows::UnitStream;
+use ipm::telemetry::sink::{Sink, SinkOut};
 use ipm::telemetry::TelemetryError;
 
 /// The most communication steps a run may take: 1e8 is 27 hours of 1 ms steps (and a CSV of
@@ -455,35 +455,39 @@ pub fn run_system(
 /// its Real, Integer and Boolean outputs (not only the CSV's columns: a recording draws the
 /// walking robot from its joint outputs), one telemetry unit per instance.
 pub struct Recording<'a> {
-    /// The sink (MCAP and Rerun files, a viewer).
-    pub sink: &'a mut dyn Sink,
+    /// The sink (MCAP and Rerun files, a viewer); its first error stops the recording, the run
+    /// and its CSV go on.
+    out: SinkOut<'a>,
     /// Run id in the recording.
-    pub run: String,
+    run: String,
     /// Communication points recorded.
-    pub samples: u64,
-    /// The first error of the sink: recording stops there, the run and its CSV go on.
-    pub error: Option<TelemetryError>,
+    samples: u64,
 }
 
 impl<'a> Recording<'a> {
     /// A recording of run `run` into `sink`.
     pub fn new(sink: &'a mut dyn Sink, run: impl Into<String>) -> Self {
         Self {
-            sink,
+            out: SinkOut::new(sink),
             run: run.into(),
             samples: 0,
-            error: None,
         }
+    }
+
+    /// Communication points recorded, and the sink's first error if one stopped the
+    /// recording.
+    pub fn finish(self) -> (u64, Option<TelemetryError>) {
+        (self.samples, self.out.finish().err())
     }
 }
 
 /// Samples of one instance per batch handed to the sink.
 const RECORD_BATCH: usize = 1000;
 
-/// The rows of a recording in progress: per instance, its outputs and their row buffer.
+/// The rows of a recording in progress: per instance, its outputs and its unit stream.
 struct LiveRows<'r, 'a> {
     rec: &'r mut Recording<'a>,
-    units: Vec<(Vec<ScalarVariable>, RowBuffer)>,
+    units: Vec<(Vec<ScalarVariable>, UnitStream)>,
     values: Vec<f64>,
 }
 
@@ -522,20 +526,10 @@ impl<'r, 'a> LiveRows<'r, 'a> {
                     params.insert(var.clone(), value);
                 }
             }
-            let announced = rec.sink.params(&RunParams {
-                run: rec.run.clone(),
-                unit: unit.clone(),
-                signals: signals.clone(),
-                params: serde_json::Value::Object(params),
-                software: ipm::telemetry::software(),
-            });
-            if let Err(e) = announced {
-                rec.error.get_or_insert(e);
-            }
-            units.push((
-                outputs,
-                RowBuffer::new(&rec.run, &unit, signals, RECORD_BATCH),
-            ));
+            let stream = UnitStream::new(&rec.run, &unit, signals, RECORD_BATCH);
+            rec.out
+                .params(&stream.announcement(serde_json::Value::Object(params)));
+            units.push((outputs, stream));
         }
         Self {
             rec,
@@ -546,23 +540,15 @@ impl<'r, 'a> LiveRows<'r, 'a> {
 
     /// Records the outputs of every instance at `t`.
     fn row(&mut self, t: f64, instances: &[(String, FmuInstance)]) -> Result<(), ImportError> {
-        if self.rec.error.is_some() {
+        if self.rec.out.failed() {
             return Ok(());
         }
-        for ((outputs, rows), (_, inst)) in self.units.iter_mut().zip(instances) {
+        for ((outputs, stream), (_, inst)) in self.units.iter_mut().zip(instances) {
             self.values.clear();
             for v in outputs.iter() {
                 self.values.push(get(inst, v)?);
             }
-            rows.push(t, &self.values);
-            if rows.is_full() {
-                if let Some(b) = rows.take() {
-                    if let Err(e) = self.rec.sink.state(&b) {
-                        self.rec.error = Some(e);
-                        return Ok(());
-                    }
-                }
-            }
+            stream.push(t, &self.values, &mut self.rec.out);
         }
         self.rec.samples += 1;
         Ok(())
@@ -570,14 +556,8 @@ impl<'r, 'a> LiveRows<'r, 'a> {
 
     /// Hands over what is buffered (however the run ended).
     fn finish(&mut self) {
-        for (_, rows) in &mut self.units {
-            if let Some(b) = rows.take() {
-                if self.rec.error.is_none() {
-                    if let Err(e) = self.rec.sink.state(&b) {
-                        self.rec.error = Some(e);
-                    }
-                }
-            }
+        for (_, stream) in &mut self.units {
+            stream.flush(&mut self.rec.out);
         }
     }
 }

@@ -3,10 +3,10 @@
 //! length-prefixed. Decoding checks the configuration, every input and the engine snapshot.
 
 use super::{EngineUnit, UnitInputs};
+use crate::codec::{CodecError, Reader, Writer};
 use crate::engine::config::PlantKind;
 use crate::engine::engine::WalkingEngine;
 use crate::engine::plant::PlantState;
-use crate::engine::wire::{Reader, Wire, WireError};
 use crate::engine::EngineConfig;
 use crate::params::Params;
 use crate::unit::Snapshot;
@@ -14,89 +14,76 @@ use crate::unit::Snapshot;
 /// Appends the unit's bytes.
 impl Snapshot for EngineUnit {
     fn write_snapshot(&self, out: &mut Vec<u8>) {
-        encode(self, out);
+        let mut w = Writer(std::mem::take(out));
+        encode(self, &mut w);
+        *out = w.0;
     }
-    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, String> {
-        decode(bytes, self)
+    fn read_snapshot(&self, bytes: &[u8]) -> Result<Self, CodecError> {
+        decode(bytes, self).map_err(|e| e.inside("engine unit"))
     }
 }
 
-fn encode(u: &EngineUnit, out: &mut Vec<u8>) {
-    u.params.put(out);
-    u.config.put(out);
-    u.stop_on_fall.put(out);
+fn encode(u: &EngineUnit, w: &mut Writer) {
+    w.put(&u.params);
+    w.put(&u.config);
+    w.put(&u.stop_on_fall);
     let UnitInputs {
         real,
         plant,
         start,
         stop,
     } = u.inputs;
-    real.put(out);
-    plant.put(out);
-    start.put(out);
-    stop.put(out);
-    u.inputs_dirty.put(out);
-    u.sent.put(out);
-    u.last_edges.put(out);
+    w.put(&real);
+    w.put(&plant);
+    w.put(&start);
+    w.put(&stop);
+    w.put(&u.inputs_dirty);
+    w.put(&u.sent);
+    w.put(&u.last_edges);
+    // The engine in its own envelope (`IPMWALK`, versioned), length-prefixed.
     match &u.engine {
         Some(e) => {
-            let bytes = e.to_bytes();
-            out.push(1);
-            bytes.len().put(out);
-            out.extend_from_slice(&bytes);
+            w.bool(true);
+            w.bytes(&e.to_bytes());
         }
-        None => out.push(0),
+        None => w.bool(false),
     }
 }
 
 /// Reads a unit from `bytes` (all of them); `template` supplies the variable table.
-fn decode(bytes: &[u8], template: &EngineUnit) -> Result<EngineUnit, String> {
+fn decode(bytes: &[u8], template: &EngineUnit) -> Result<EngineUnit, CodecError> {
     let mut r = Reader::new(bytes);
-    let e = |what: &'static str| move |err: WireError| format!("engine unit {what}: {err}");
-    let params = Params::take(&mut r).map_err(e("parameters"))?;
-    let config = EngineConfig::take(&mut r).map_err(e("configuration"))?;
+    let params: Params = r.get("parameters")?;
+    let config: EngineConfig = r.get("configuration")?;
     config
         .validate(&params)
-        .map_err(|err| format!("engine unit configuration: {err}"))?;
-    let stop_on_fall = bool::take(&mut r).map_err(e("stop_on_fall"))?;
-    let real = <[f64; 6]>::take(&mut r).map_err(e("inputs"))?;
-    let plant = PlantState::take(&mut r).map_err(e("plant inputs"))?;
+        .map_err(|e| CodecError::invalid("configuration", e.to_string()))?;
+    let stop_on_fall = r.get("stop_on_fall")?;
+    let real: [f64; 6] = r.get("inputs")?;
+    let plant: PlantState = r.get("plant inputs")?;
     if !real.iter().all(|v| v.is_finite()) || !plant.is_finite() {
-        return Err("engine unit inputs: not all finite".into());
+        return Err(CodecError::invalid("inputs", "not all finite"));
     }
-    let start = bool::take(&mut r).map_err(e("command.start"))?;
-    let stop = bool::take(&mut r).map_err(e("command.stop"))?;
-    let inputs_dirty = bool::take(&mut r).map_err(e("input flag"))?;
+    let start = r.get("command.start")?;
+    let stop = r.get("command.stop")?;
+    let inputs_dirty = r.get("input flag")?;
     // NaN marks "nothing sent yet", so any value is legal here.
-    let sent = <[f64; 4]>::take(&mut r).map_err(e("sent command"))?;
-    let last_edges = <[bool; 2]>::take(&mut r).map_err(e("edges"))?;
-    let engine = match u8::take(&mut r).map_err(e("engine flag"))? {
-        0 => None,
-        1 => {
-            let n = usize::take(&mut r).map_err(e("engine length"))?;
-            if n > r.remaining() {
-                return Err(format!(
-                    "engine unit: engine snapshot of {n} bytes, {} left",
-                    r.remaining()
-                ));
-            }
-            let at = bytes.len() - r.remaining();
-            let engine = WalkingEngine::from_bytes(&bytes[at..at + n]).map_err(e("engine"))?;
-            r = Reader::new(&bytes[at + n..]);
-            let external = engine.controller.config.plant == PlantKind::External;
-            if external != (config.plant == PlantKind::External) {
-                return Err("engine unit: engine and configuration disagree on the plant".into());
-            }
-            Some(engine)
+    let sent = r.get("sent command")?;
+    let last_edges = r.get("edges")?;
+    let engine = if r.bool("engine present")? {
+        let engine = WalkingEngine::from_bytes(r.bytes("engine")?)?;
+        let external = engine.controller.config.plant == PlantKind::External;
+        if external != (config.plant == PlantKind::External) {
+            return Err(CodecError::invalid(
+                "engine",
+                "the engine and the configuration disagree on the plant",
+            ));
         }
-        t => return Err(format!("engine unit: engine flag {t}")),
+        Some(engine)
+    } else {
+        None
     };
-    if r.remaining() != 0 {
-        return Err(format!(
-            "{} unread bytes after the engine unit",
-            r.remaining()
-        ));
-    }
+    r.finish("the engine unit")?;
     Ok(EngineUnit {
         params,
         config,

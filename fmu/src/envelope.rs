@@ -19,7 +19,7 @@
 
 use sha2::{Digest, Sha256};
 
-use ipm::unit::codec::{Fail, Reader, Writer};
+use ipm::codec::{CodecError, Reader, Writer};
 use ipm::unit::UnitKind;
 
 use crate::any_unit::AnyUnit;
@@ -30,8 +30,9 @@ use crate::snapshot::RunState;
 pub const MAGIC: &[u8; 8] = b"IPMFMUST";
 /// The current format version; bump it whenever the payload changes (2: unit bytes
 /// length-prefixed, unit kinds beyond the six models, the model anchor; 3: where the model
-/// anchor moved from since the last step).
-pub const FORMAT_VERSION: u32 = 3;
+/// anchor moved from since the last step; 4: one codec for every unit, lengths as `u64` and
+/// absent times as a single byte).
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER: usize = 8 + 4 + 32 + 8;
 const CHECKSUM: usize = 32;
 
@@ -42,10 +43,10 @@ pub fn guid_hash(guid: &str) -> [u8; 32] {
 
 /// Serializes a run for the FMU whose GUID hashes to `guid`.
 pub fn encode(run: &RunState, guid: &[u8; 32]) -> Vec<u8> {
-    let mut w = Writer(Vec::with_capacity(1024));
-    w.0.extend_from_slice(MAGIC);
+    let mut w = Writer::with_capacity(1024);
+    w.raw(MAGIC);
     w.u32(FORMAT_VERSION);
-    w.0.extend_from_slice(guid);
+    w.raw(guid);
     w.u64(0); // payload length, patched below
     let RunState {
         machine,
@@ -60,8 +61,8 @@ pub fn encode(run: &RunState, guid: &[u8; 32]) -> Vec<u8> {
     w.u8(unit.kind().tag());
     w.u8(machine.tag());
     w.f64(*start_time);
-    w.opt_f64(*stop_time);
-    w.opt_f64(*tolerance);
+    w.put(stop_time);
+    w.put(tolerance);
     w.f64(*time);
     w.bool(*terminated);
     w.bool(*dirty);
@@ -77,17 +78,21 @@ pub fn encode(run: &RunState, guid: &[u8; 32]) -> Vec<u8> {
 
 /// Reads a serialized run, checking magic, version, GUID, length, checksum and every value;
 /// `template` is a fresh unit of this instance (it supplies the kind and the variable table).
-pub fn decode(bytes: &[u8], guid: &[u8; 32], template: &AnyUnit) -> Result<RunState, Fail> {
+pub fn decode(bytes: &[u8], guid: &[u8; 32], template: &AnyUnit) -> Result<RunState, CodecError> {
+    let bad = |what: &str, why: String| CodecError::invalid(what, why);
     if bytes.len() < HEADER + CHECKSUM {
-        return Err(format!(
-            "{} bytes are too few for a serialized state (at least {})",
-            bytes.len(),
-            HEADER + CHECKSUM
+        return Err(bad(
+            "the FMU state",
+            format!(
+                "{} bytes are too few for a serialized state (at least {})",
+                bytes.len(),
+                HEADER + CHECKSUM
+            ),
         ));
     }
     let mut r = Reader::new(bytes);
     if r.take(8, "magic")? != MAGIC {
-        return Err("not an ipm FMU state (bad magic)".into());
+        return Err(bad("magic", "not an ipm FMU state".into()));
     }
     let version = r.u32("version")?;
     if version != FORMAT_VERSION {
@@ -96,51 +101,61 @@ pub fn decode(bytes: &[u8], guid: &[u8; 32], template: &AnyUnit) -> Result<RunSt
         } else {
             "a newer build of this FMU wrote it"
         };
-        return Err(format!(
-            "state format version {version}, this build reads only version {FORMAT_VERSION} \
-             ({era}); get the state again from this FMU"
+        return Err(bad(
+            "version",
+            format!(
+                "state format version {version}, this build reads only version \
+                 {FORMAT_VERSION} ({era}); get the state again from this FMU"
+            ),
         ));
     }
     if r.array::<32>("GUID hash")? != *guid {
-        return Err("the state belongs to another FMU (GUID differs)".into());
+        return Err(bad(
+            "GUID hash",
+            "the state belongs to another FMU (GUID differs)".into(),
+        ));
     }
     let payload = r.u64("payload length")?;
     let expected = (HEADER as u64)
         .checked_add(payload)
         .and_then(|n| n.checked_add(CHECKSUM as u64));
     if expected != Some(bytes.len() as u64) {
-        return Err(format!(
-            "payload length {payload} does not match the {} bytes given",
-            bytes.len()
+        return Err(bad(
+            "payload length",
+            format!("{payload} does not match the {} bytes given", bytes.len()),
         ));
     }
     let body = bytes.len() - CHECKSUM;
     let sum: [u8; 32] = Sha256::digest(&bytes[..body]).into();
     if sum[..] != bytes[body..] {
-        return Err("checksum mismatch: the state is corrupted".into());
+        return Err(bad("checksum", "mismatch: the state is corrupted".into()));
     }
     let mut r = Reader::at(&bytes[..body], HEADER);
     let kind = template.kind();
     let tag = r.u8("unit")?;
     if UnitKind::from_tag(tag) != Some(kind) {
-        return Err(format!(
-            "the state is of unit tag {tag}, this instance is {kind}"
+        return Err(bad(
+            "unit",
+            format!("the state is of unit tag {tag}, this instance is {kind}"),
         ));
     }
     let machine_tag = r.u8("life-cycle state")?;
     let machine = Machine::from_tag(machine_tag)
         .filter(|m| *m != Machine::Fatal)
-        .ok_or_else(|| format!("life-cycle state: bad tag {machine_tag}"))?;
+        .ok_or_else(|| bad("life-cycle state", format!("bad tag {machine_tag}")))?;
     let start_time = r.finite("start time")?;
-    let stop_time = r.opt_f64("stop time")?;
-    let tolerance = r.opt_f64("tolerance")?;
+    let stop_time = finite_opt(r.get("stop time")?, "stop time")?;
+    let tolerance = finite_opt(r.get("tolerance")?, "tolerance")?;
     let time = r.finite("time")?;
     let terminated = r.bool("terminated")?;
     let dirty = r.bool("dirty")?;
     let unit = template.read_snapshot(r.bytes("unit state")?)?;
     r.finish("the state")?;
     if machine.initialized() && machine != Machine::Error && !unit.is_initialized() {
-        return Err("a state after initialisation must hold a running unit".into());
+        return Err(bad(
+            "unit state",
+            "a state after initialisation must hold a running unit".into(),
+        ));
     }
     Ok(RunState {
         machine,
@@ -152,6 +167,14 @@ pub fn decode(bytes: &[u8], guid: &[u8; 32], template: &AnyUnit) -> Result<RunSt
         dirty,
         unit,
     })
+}
+
+/// A time that is absent or finite.
+fn finite_opt(v: Option<f64>, what: &str) -> Result<Option<f64>, CodecError> {
+    match v {
+        Some(x) if !x.is_finite() => Err(CodecError::invalid(what, format!("{x} is not finite"))),
+        _ => Ok(v),
+    }
 }
 
 #[cfg(test)]
@@ -211,6 +234,7 @@ mod tests {
             let other = guid_hash(&crate::package::guid(ModelKind::Ip));
             assert!(decode(&bytes, &other, &template)
                 .unwrap_err()
+                .to_string()
                 .contains("GUID"));
             let mut longer = bytes.clone();
             longer.push(0);
@@ -218,22 +242,48 @@ mod tests {
         }
     }
 
-    /// A state of an older format (`IPMFMUST` version 2) is refused by its version, with the
-    /// reason, before anything else is read, even when its checksum is valid.
+    /// States of older formats (`IPMFMUST` versions 2 and 3, the one before the shared codec)
+    /// are refused by their version, with the reason, before anything else is read, even when
+    /// their checksum is valid; a newer one is refused too.
     #[test]
-    fn an_older_format_version_is_refused_with_a_clear_message() {
+    fn other_format_versions_are_refused_with_a_clear_message() {
         let kind = UnitKind::Model(ModelKind::Lippfm);
         let g = guid_hash(&crate::package::guid(kind));
-        let mut bytes = encode(&stepped(kind), &g);
-        assert_eq!(bytes[8..12], FORMAT_VERSION.to_le_bytes());
-        bytes[8..12].copy_from_slice(&2u32.to_le_bytes());
-        let body = bytes.len() - CHECKSUM;
-        let sum: [u8; 32] = Sha256::digest(&bytes[..body]).into();
-        bytes[body..].copy_from_slice(&sum);
-        let e = decode(&bytes, &g, &AnyUnit::new(kind)).unwrap_err();
-        assert!(
-            e.contains("state format version 2") && e.contains("older build"),
-            "{e}"
-        );
+        let current = encode(&stepped(kind), &g);
+        assert_eq!(current[8..12], FORMAT_VERSION.to_le_bytes());
+        assert!(decode(&current, &g, &AnyUnit::new(kind)).is_ok());
+        for (version, era) in [
+            (2u32, "older build"),
+            (3, "older build"),
+            (5, "newer build"),
+        ] {
+            let mut bytes = current.clone();
+            bytes[8..12].copy_from_slice(&version.to_le_bytes());
+            let body = bytes.len() - CHECKSUM;
+            let sum: [u8; 32] = Sha256::digest(&bytes[..body]).into();
+            bytes[body..].copy_from_slice(&sum);
+            let e = decode(&bytes, &g, &AnyUnit::new(kind))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(&format!("state format version {version}")) && e.contains(era),
+                "{e}"
+            );
+        }
+    }
+
+    /// A failure deep inside a unit's bytes names the field path, from the unit down.
+    #[test]
+    fn a_bad_value_inside_the_engine_names_its_field() {
+        let run = stepped(UnitKind::WalkingEngine);
+        let mut unit = Vec::new();
+        run.unit.write_snapshot(&mut unit);
+        // The engine's bytes are the unit's last field: cut short, their length no longer fits.
+        let e = run
+            .unit
+            .read_snapshot(&unit[..unit.len() - 9])
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("engine unit.engine: length"), "{e}");
     }
 }
