@@ -99,7 +99,7 @@ pub struct StateVar {
     /// Structured name.
     pub name: &'static str,
     /// Unit symbol.
-    pub unit: &'static str,
+    pub si_unit: &'static str,
     /// Description.
     pub description: &'static str,
 }

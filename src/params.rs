@@ -48,7 +48,7 @@ pub struct ParamSpec {
     /// Structured name (`group.name`), used by the CLI, the FMU and the CSV header.
     pub name: &'static str,
     /// SI unit symbol, empty for dimensionless values.
-    pub unit: &'static str,
+    pub si_unit: &'static str,
     /// Default value.
     pub default: f64,
     /// Lower bound.
@@ -89,7 +89,7 @@ impl ParamSpec {
                 "must be a finite number with {} {op} value <= {} {}",
                 crate::text::number(self.min),
                 crate::text::number(self.max),
-                self.unit
+                self.si_unit
             ),
         })
     }
@@ -113,7 +113,7 @@ macro_rules! params {
         pub const PARAMS: &[ParamSpec] = &[
             $( ParamSpec {
                 name: $name,
-                unit: $unit,
+                si_unit: $unit,
                 default: $default,
                 min: $min,
                 lower: Lower::$lower,

@@ -10,6 +10,10 @@
 //! [`crate::engine::unit::EngineBinding`]). The FMUs' modelDescription.xml, their value-reference dispatch, telemetry signal
 //! names and the docs all derive from these tables. The vocabulary (causality, variability,
 //! initial) is FMI 2.0's, but nothing here calls or knows the FMI C API.
+//!
+//! One word, one meaning: a *unit* is a simulation unit (a balance model or the walking engine:
+//! one FMU, one telemetry stream `ipm/<run>/<unit>/...`); the physical unit of a value is its
+//! `si_unit` (FMI's `unit` attribute, `m`, `rad/s`).
 
 mod error;
 mod model;
@@ -139,7 +143,7 @@ pub struct Variable<B = Binding> {
     /// Type and start value.
     pub start: Start,
     /// Unit symbol (empty if none).
-    pub unit: &'static str,
+    pub si_unit: &'static str,
     /// Description.
     pub description: String,
     /// Lower bound, where meaningful.

@@ -14,7 +14,10 @@ need=()
 # software Vulkan and the web viewer in chromium with software WebGL.
 viewer_pkgs="xvfb xauth mesa-vulkan-drivers libvulkan1 libgl1-mesa-dri libegl1 libxkbcommon-x11-0
   libxcursor1 libxrandr2 libxi6 libx11-xcb1 chromium chromium-driver"
-for pkg in libclang-dev pkg-config libfontconfig1-dev libfreetype-dev python3-venv $viewer_pkgs; do
+# The benchmark peers' smoke run (tests/python/test_benches.py): GNU Octave's ode45 study and
+# callgrind instruction counts (about 70 s to install Octave on a fresh machine).
+bench_pkgs="octave valgrind"
+for pkg in libclang-dev pkg-config libfontconfig1-dev libfreetype-dev python3-venv $viewer_pkgs $bench_pkgs; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done
 if [ ${#need[@]} -gt 0 ]; then

@@ -77,7 +77,7 @@ impl AnyUnit {
             .variables()
             .iter()
             .filter(|v| v.causality == Causality::Output && v.var_type() == VarType::Real)
-            .map(|v| (v.vr, v.name.clone(), v.unit))
+            .map(|v| (v.vr, v.name.clone(), v.si_unit))
             .collect())
     }
 

@@ -12,6 +12,7 @@
 
 use std::time::Duration;
 
+use ipm::telemetry::signals::OutputEvents;
 use ipm::telemetry::{
     EventKind, Publisher, PublisherConfig, PublisherStats, Signal, TelemetryError, ZenohOptions,
 };
@@ -34,12 +35,23 @@ pub struct Stream {
     values: Vec<f64>,
     /// `ipm/<run>/<unit>`, for messages.
     prefix: String,
-    /// The unit's `strategy` output (String) and its last value: changes are
-    /// `strategy_switch` events.
-    strategy: Option<(u32, String)>,
-    /// The unit's `steps.done` output (Integer) and its last value: increases are
-    /// `step_placed` events.
-    steps: Option<(u32, i32)>,
+    /// The unit's `steps.done` (Integer) and `strategy` (String) outputs, if it has them.
+    steps_vr: Option<u32>,
+    strategy_vr: Option<u32>,
+    /// Their changes are `step_placed` and `strategy_switch` events.
+    events: OutputEvents,
+}
+
+/// The unit's `steps.done` and `strategy` outputs now (`None` where it has none).
+fn engine_outputs(
+    unit: &AnyUnit,
+    steps: Option<u32>,
+    strategy: Option<u32>,
+) -> (Option<i32>, Option<&str>) {
+    (
+        steps.and_then(|vr| unit.get_integer(vr).ok()),
+        strategy.and_then(|vr| unit.get_string(vr).ok()),
+    )
 }
 
 /// Why a stream did not open.
@@ -69,7 +81,7 @@ impl Stream {
             .iter()
             .map(|(_, name, symbol)| Signal {
                 name: name.clone(),
-                unit: (*symbol).to_string(),
+                si_unit: (*symbol).to_string(),
             })
             .collect();
         let vrs: Vec<u32> = outputs.iter().map(|(vr, ..)| *vr).collect();
@@ -100,17 +112,14 @@ impl Stream {
             })?;
         // Engines report their recovery strategy and footsteps as outputs; their changes are
         // the events a recording wants (the first value is the baseline, not an event).
-        let strategy = unit.output_vr("strategy", VarType::String).map(|vr| {
-            let now = unit.get_string(vr).map(str::to_string).unwrap_or_default();
-            (vr, now)
-        });
-        let steps = unit
-            .output_vr("steps.done", VarType::Integer)
-            .map(|vr| (vr, unit.get_integer(vr).unwrap_or(0)));
+        let steps_vr = unit.output_vr("steps.done", VarType::Integer);
+        let strategy_vr = unit.output_vr("strategy", VarType::String);
+        let (steps, strategy) = engine_outputs(unit, steps_vr, strategy_vr);
         Ok(Stream {
             publisher,
-            strategy,
-            steps,
+            steps_vr,
+            strategy_vr,
+            events: OutputEvents::new(steps, strategy),
             values: vec![0.0; vrs.len()],
             vrs,
             prefix: format!("ipm/{}/{unit_name}", settings.run),
@@ -130,25 +139,9 @@ impl Stream {
     /// Sends `step_placed` and `strategy_switch` events for what changed in `unit` since the
     /// last call (never blocks; units without those outputs send none).
     pub fn watch(&mut self, time: f64, unit: &AnyUnit) {
-        if let Some((vr, last)) = &mut self.steps {
-            if let Ok(n) = unit.get_integer(*vr) {
-                if n > *last {
-                    let detail = format!("{n} steps done");
-                    *last = n;
-                    self.publisher.event(time, EventKind::StepPlaced, &detail);
-                } else {
-                    // A rollback may lower the count: follow it without an event.
-                    *last = n;
-                }
-            }
-        }
-        if let Some((vr, last)) = &mut self.strategy {
-            if let Ok(now) = unit.get_string(*vr) {
-                if now != last.as_str() {
-                    *last = now.to_string();
-                    self.publisher.event(time, EventKind::StrategySwitch, now);
-                }
-            }
+        let (steps, strategy) = engine_outputs(unit, self.steps_vr, self.strategy_vr);
+        for (kind, detail) in self.events.detect(steps, strategy) {
+            self.publisher.event(time, kind, &detail);
         }
     }
 

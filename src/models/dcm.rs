@@ -28,12 +28,12 @@ pub struct Dcm {
 const STATES: &[StateVar] = &[
     StateVar {
         name: "dcm.xi",
-        unit: "m",
+        si_unit: "m",
         description: "capture point (DCM), stance-ankle frame",
     },
     StateVar {
         name: "com.x",
-        unit: "m",
+        si_unit: "m",
         description: "COM position, stance-ankle frame",
     },
 ];

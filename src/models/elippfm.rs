@@ -45,32 +45,32 @@ pub struct Elippfm {
 const STATES: &[StateVar] = &[
     StateVar {
         name: "pendulum.theta",
-        unit: "rad",
+        si_unit: "rad",
         description: "pendulum angle from the vertical",
     },
     StateVar {
         name: "pendulum.theta_d",
-        unit: "rad/s",
+        si_unit: "rad/s",
         description: "pendulum rate",
     },
     StateVar {
         name: "flywheel.theta",
-        unit: "rad",
+        si_unit: "rad",
         description: "flywheel angle relative to the pendulum (hip angle)",
     },
     StateVar {
         name: "flywheel.theta_d",
-        unit: "rad/s",
+        si_unit: "rad/s",
         description: "flywheel rate relative to the pendulum",
     },
     StateVar {
         name: "com.dz",
-        unit: "m",
+        si_unit: "m",
         description: "COM height excursion from nominal",
     },
     StateVar {
         name: "com.dzd",
-        unit: "m/s",
+        si_unit: "m/s",
         description: "vertical COM velocity",
     },
 ];

@@ -27,12 +27,12 @@ pub struct Ip {
 const STATES: &[StateVar] = &[
     StateVar {
         name: "pendulum.theta",
-        unit: "rad",
+        si_unit: "rad",
         description: "pendulum angle from the vertical, forward positive",
     },
     StateVar {
         name: "pendulum.theta_d",
-        unit: "rad/s",
+        si_unit: "rad/s",
         description: "pendulum angular rate",
     },
 ];

@@ -57,12 +57,12 @@ pub struct HeldLegPendulum {
 pub const STATES: &[StateVar] = &[
     StateVar {
         name: "main.x",
-        unit: "m",
+        si_unit: "m",
         description: "main-mass position, stance-ankle frame",
     },
     StateVar {
         name: "main.xd",
-        unit: "m/s",
+        si_unit: "m/s",
         description: "main-mass velocity",
     },
 ];

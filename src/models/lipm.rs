@@ -23,12 +23,12 @@ pub struct Lipm {
 const STATES: &[StateVar] = &[
     StateVar {
         name: "com.x",
-        unit: "m",
+        si_unit: "m",
         description: "COM position, stance-ankle frame",
     },
     StateVar {
         name: "com.xd",
-        unit: "m/s",
+        si_unit: "m/s",
         description: "COM velocity",
     },
 ];

@@ -29,22 +29,22 @@ pub struct Lippfm {
 const STATES: &[StateVar] = &[
     StateVar {
         name: "com.x",
-        unit: "m",
+        si_unit: "m",
         description: "COM position, stance-ankle frame",
     },
     StateVar {
         name: "com.xd",
-        unit: "m/s",
+        si_unit: "m/s",
         description: "COM velocity",
     },
     StateVar {
         name: "flywheel.theta",
-        unit: "rad",
+        si_unit: "rad",
         description: "flywheel angle from the vertical",
     },
     StateVar {
         name: "flywheel.theta_d",
-        unit: "rad/s",
+        si_unit: "rad/s",
         description: "flywheel rate",
     },
 ];

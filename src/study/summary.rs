@@ -245,7 +245,7 @@ pub fn summary_md(res: &StudyResults, figures: &[String]) -> String {
             "| `{}` | {} | {} | {} |",
             spec.name,
             spec.get(p),
-            spec.unit,
+            spec.si_unit,
             spec.description
         );
     }

@@ -33,7 +33,8 @@ pub struct Signal {
     /// Structured name; the part before the first dot is its group (`com`, `applied`).
     pub name: String,
     /// Unit symbol, empty for flags and pure numbers (flags are sent as 0 or 1).
-    pub unit: String,
+    #[serde(rename = "unit")]
+    pub si_unit: String,
 }
 
 impl Signal {
@@ -41,7 +42,7 @@ impl Signal {
     pub fn new(name: impl Into<String>, unit: impl Into<String>) -> Self {
         Self {
             name: name.into(),
-            unit: unit.into(),
+            si_unit: unit.into(),
         }
     }
 

@@ -312,7 +312,7 @@ impl<W: Write> McapSink<W> {
                 .collect();
             let units: BTreeMap<&str, &str> = fields
                 .iter()
-                .map(|(_, c)| (b.signals[*c].name.as_str(), b.signals[*c].unit.as_str()))
+                .map(|(_, c)| (b.signals[*c].name.as_str(), b.signals[*c].si_unit.as_str()))
                 .collect();
             let meta = BTreeMap::from([
                 ("run".to_string(), b.run.clone()),

@@ -55,7 +55,7 @@ pub fn model_signals(kind: ModelKind) -> Vec<Signal> {
     model_variables(kind)
         .into_iter()
         .filter(|v| matches!(v.binding, Binding::Row(r) if MODEL_ROWS[r].is_signal()))
-        .map(|v| Signal::new(v.name, v.unit))
+        .map(|v| Signal::new(v.name, v.si_unit))
         .collect()
 }
 
@@ -83,9 +83,79 @@ impl EventDetector {
     }
 }
 
+/// The events an engine reports through its outputs: a footstep when `steps.done` grows, a
+/// strategy switch when `strategy` changes. The values at the start are the baseline, not
+/// events; a count that drops (an FMU state rolled back) is followed without an event. The FMU's
+/// stream and the walking run both detect them here.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OutputEvents {
+    steps: Option<i32>,
+    strategy: Option<String>,
+}
+
+impl OutputEvents {
+    /// Starts from the outputs now (`None` for an output the unit does not have).
+    pub fn new(steps: Option<i32>, strategy: Option<&str>) -> Self {
+        Self {
+            steps,
+            strategy: strategy.map(str::to_string),
+        }
+    }
+
+    /// The events since the last call, with their details (`3 steps done`, the strategy's
+    /// name), footsteps first.
+    pub fn detect(
+        &mut self,
+        steps: Option<i32>,
+        strategy: Option<&str>,
+    ) -> impl Iterator<Item = (EventKind, String)> {
+        let step = match (steps, self.steps) {
+            (Some(n), Some(last)) if n > last => {
+                Some((EventKind::StepPlaced, format!("{n} steps done")))
+            }
+            _ => None,
+        };
+        if steps.is_some() {
+            self.steps = steps;
+        }
+        let switch = match (strategy, self.strategy.as_deref()) {
+            (Some(now), Some(last)) if now != last => {
+                Some((EventKind::StrategySwitch, now.to_string()))
+            }
+            _ => None,
+        };
+        if let Some(now) = strategy {
+            if self.strategy.as_deref() != Some(now) {
+                self.strategy = Some(now.to_string());
+            }
+        }
+        step.into_iter().chain(switch)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn output_events_are_footsteps_and_strategy_switches_after_the_baseline() {
+        let mut d = OutputEvents::new(Some(0), Some("none"));
+        assert_eq!(d.detect(Some(0), Some("none")).count(), 0);
+        let both: Vec<_> = d.detect(Some(1), Some("ankle")).collect();
+        assert_eq!(
+            both,
+            [
+                (EventKind::StepPlaced, "1 steps done".to_string()),
+                (EventKind::StrategySwitch, "ankle".to_string())
+            ]
+        );
+        // A rollback lowers the count without an event; the next step after it is one.
+        assert_eq!(d.detect(Some(0), Some("ankle")).count(), 0);
+        assert_eq!(d.detect(Some(1), Some("ankle")).count(), 1);
+        // A unit without those outputs has no such events.
+        let mut none = OutputEvents::new(None, None);
+        assert_eq!(none.detect(None, None).count(), 0);
+    }
     use crate::model::{Input, Outputs};
 
     #[test]
@@ -152,7 +222,7 @@ mod tests {
         assert!(names.contains(&"com.x") && names.contains(&"input.push"));
         assert!(!names.contains(&"flywheel.theta"), "LIPM has no flywheel");
         let x = sig.iter().find(|s| s.name == "com.x").unwrap();
-        assert_eq!(x.unit, "m");
+        assert_eq!(x.si_unit, "m");
     }
 
     #[test]

@@ -7,6 +7,7 @@ use serde_json::{json, Value};
 
 use super::format::{EventKind, Signal};
 use super::rows::UnitStream;
+use super::signals::OutputEvents;
 use super::sink::{Sink, SinkOut};
 use super::TelemetryError;
 use crate::engine::unit::EngineUnit;
@@ -66,10 +67,9 @@ pub fn record_walking_push(
         .variables()
         .iter()
         .filter(|v| v.causality == Causality::Output && v.var_type() == VarType::Real)
-        .map(|v| (v.vr, Signal::new(&v.name, v.unit)))
+        .map(|v| (v.vr, Signal::new(&v.name, v.si_unit)))
         .collect();
-    let integer = |name: &str| vr_named(engine.variables(), VarType::Integer, name);
-    let (steps_vr, strategy_vr) = (integer("steps.done"), integer("strategy.code"));
+    let steps_vr = vr_named(engine.variables(), VarType::Integer, "steps.done");
     let mut signals: Vec<Signal> = outputs.iter().map(|(_, s)| s.clone()).collect();
     signals.push(Signal::new("push.fx", "N"));
     signals.push(Signal::new("push.fy", "N"));
@@ -88,8 +88,15 @@ pub fn record_walking_push(
     engine.initialize(0.0).map_err(engine_error)?;
     let vrs: Vec<u32> = outputs.iter().map(|(vr, _)| *vr).collect();
     let mut values = vec![0.0; vrs.len() + 2];
-    let read_int = |e: &EngineUnit, vr: Option<u32>| vr.and_then(|vr| e.get_integer(vr).ok());
-    let (mut steps, mut strategy) = (read_int(&engine, steps_vr), read_int(&engine, strategy_vr));
+    let strategy_vr = vr_named(engine.variables(), VarType::String, "strategy");
+    let outputs_now = |e: &EngineUnit| {
+        (
+            steps_vr.and_then(|vr| e.get_integer(vr).ok()),
+            strategy_vr.and_then(|vr| e.get_string(vr).ok().map(str::to_string)),
+        )
+    };
+    let (steps, strategy) = outputs_now(&engine);
+    let mut engine_events = OutputEvents::new(steps, strategy.as_deref());
     let n = (push.seconds / push.step).round() as u64;
     let mut pushing = false;
     for k in 0..n {
@@ -118,16 +125,9 @@ pub fn record_walking_push(
             .map_err(engine_error)?;
         values[vrs.len()] = px;
         values[vrs.len() + 1] = py;
-        let (s, g) = (read_int(&engine, steps_vr), read_int(&engine, strategy_vr));
-        if s != steps {
-            let detail = format!("step {}", s.unwrap_or(0));
-            stream.event(now, EventKind::StepPlaced, detail, &mut out);
-            steps = s;
-        }
-        if g != strategy {
-            let name = strategy_name(&engine);
-            stream.event(now, EventKind::StrategySwitch, name, &mut out);
-            strategy = g;
+        let (steps, strategy) = outputs_now(&engine);
+        for (kind, detail) in engine_events.detect(steps, strategy.as_deref()) {
+            stream.event(now, kind, detail, &mut out);
         }
         stream.push(now, &values, &mut out);
         if let Some((time, why)) = report.fell {
@@ -138,11 +138,4 @@ pub fn record_walking_push(
     stream.flush(&mut out);
     out.finish()?;
     Ok(stream.samples())
-}
-
-fn strategy_name(engine: &EngineUnit) -> String {
-    vr_named(engine.variables(), VarType::String, "strategy")
-        .and_then(|vr| engine.get_string(vr).ok())
-        .unwrap_or("")
-        .to_string()
 }

@@ -190,7 +190,7 @@ pub fn telemetry_variables<B>(bind: impl Fn(TelemetryField) -> B) -> Vec<Variabl
             variability: Variability::Fixed,
             initial: Initial::Exact,
             start: r.start.clone(),
-            unit: r.unit,
+            si_unit: r.unit,
             description: r.description.to_string(),
             min: r.range.map(|(lo, _)| lo),
             max: r.range.map(|(_, hi)| hi),

@@ -25,7 +25,7 @@ pub fn run() -> CliResult {
                 "{:28} {:>10} {:8} {:>22}  {}",
                 s.name,
                 s.default,
-                s.unit,
+                s.si_unit,
                 format!("{low}{}, {}]", s.min, s.max),
                 s.description
             )?;

@@ -29,7 +29,7 @@ pub struct ScalarVariable {
     /// `fixed`, `tunable`, `constant`, `discrete` or `continuous`.
     pub variability: String,
     /// The unit of a Real (its `unit` attribute; empty without one).
-    pub unit: String,
+    pub si_unit: String,
 }
 
 /// The parsed description.
@@ -155,7 +155,7 @@ impl Description {
                     .attribute("variability")
                     .unwrap_or("continuous")
                     .to_string(),
-                unit,
+                si_unit: unit,
             };
             variables.insert(name, var);
         }

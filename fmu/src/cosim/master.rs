@@ -506,7 +506,7 @@ impl<'r, 'a> LiveRows<'r, 'a> {
             outputs.sort_by_key(|v| (v.kind != VarKind::Real, v.vr));
             let signals: Vec<Signal> = outputs
                 .iter()
-                .map(|v| Signal::new(&v.name, &v.unit))
+                .map(|v| Signal::new(&v.name, &v.si_unit))
                 .collect();
             let unit = sanitize(name);
             let mut params = serde_json::Map::new();

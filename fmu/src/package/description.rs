@@ -164,7 +164,7 @@ fn write_units<B>(x: &mut String, vars: &[Variable<B>]) {
     // Only the units used, in the order of the unit table, so the list is stable.
     let used: Vec<_> = units::UNITS
         .iter()
-        .filter(|(name, _, _)| vars.iter().any(|v| v.unit == *name))
+        .filter(|(name, _, _)| vars.iter().any(|v| v.si_unit == *name))
         .collect();
     if used.is_empty() {
         return;
@@ -213,8 +213,8 @@ fn write_variable<B>(x: &mut String, v: &Variable<B>) {
     match &v.start {
         Start::Real(start) => {
             let mut attrs = String::new();
-            if !v.unit.is_empty() {
-                let _ = write!(attrs, r#" unit="{}""#, escape(v.unit));
+            if !v.si_unit.is_empty() {
+                let _ = write!(attrs, r#" unit="{}""#, escape(v.si_unit));
             }
             for (name, value) in [
                 ("min", v.min),

@@ -155,19 +155,19 @@ mod tests {
         for kind in ModelKind::ALL {
             for v in model_variables(kind) {
                 assert!(
-                    v.unit.is_empty() || lookup(v.unit).is_some(),
+                    v.si_unit.is_empty() || lookup(v.si_unit).is_some(),
                     "{kind}: {} has unit {}",
                     v.name,
-                    v.unit
+                    v.si_unit
                 );
             }
         }
         for v in ipm::engine::unit::engine_variables() {
             assert!(
-                v.unit.is_empty() || lookup(v.unit).is_some(),
+                v.si_unit.is_empty() || lookup(v.si_unit).is_some(),
                 "engine: {} has unit {}",
                 v.name,
-                v.unit
+                v.si_unit
             );
         }
     }

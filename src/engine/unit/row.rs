@@ -186,7 +186,7 @@ pub struct EngineRow {
     /// Variability.
     pub variability: Variability,
     /// Unit symbol (empty if none).
-    pub unit: &'static str,
+    pub si_unit: &'static str,
     /// Description, with the placeholders of `name` and `{models}` (the registered models).
     pub description: &'static str,
     /// Allowed range of an Integer parameter (declared as min and max).
@@ -210,7 +210,7 @@ impl EngineRow {
             name,
             causality,
             variability,
-            unit: "",
+            si_unit: "",
             description,
             range: None,
             feedthrough: false,
@@ -249,7 +249,7 @@ impl EngineRow {
             description,
             EngineValue::Real { get, set },
         )
-        .unit(unit)
+        .si_unit(unit)
     }
 
     /// A continuous Real output.
@@ -266,7 +266,7 @@ impl EngineRow {
             description,
             EngineValue::Output(get),
         )
-        .unit(unit)
+        .si_unit(unit)
     }
 
     /// A discrete output (Integer, Boolean or String).
@@ -285,8 +285,11 @@ impl EngineRow {
     }
 
     /// This row with a unit.
-    pub(super) const fn unit(self, unit: &'static str) -> Self {
-        EngineRow { unit, ..self }
+    pub(super) const fn si_unit(self, unit: &'static str) -> Self {
+        EngineRow {
+            si_unit: unit,
+            ..self
+        }
     }
 
     /// This output reading the plant inputs at the same instant (direct feedthrough).

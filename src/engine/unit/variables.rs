@@ -23,7 +23,7 @@ pub struct ConfigReal {
     /// Variable name.
     pub name: &'static str,
     /// Unit symbol.
-    pub unit: &'static str,
+    pub si_unit: &'static str,
     /// Meaning.
     pub description: &'static str,
     get: fn(&EngineConfig) -> f64,
@@ -46,7 +46,7 @@ macro_rules! config_reals {
     ($( $field:ident : $name:literal, $unit:literal, $desc:literal; )*) => {
         /// The engine's Real settings, in value-reference order (from 50).
         pub const CONFIG_REALS: &[ConfigReal] = &[
-            $( ConfigReal { name: $name, unit: $unit, description: $desc, get: |c| c.$field, set: |c, v| c.$field = v }, )*
+            $( ConfigReal { name: $name, si_unit: $unit, description: $desc, get: |c| c.$field, set: |c, v| c.$field = v }, )*
         ];
     };
 }
@@ -384,7 +384,7 @@ const PLANT_COMMAND: &[EngineRow] = &[
         "plant pivot (stance ankle) {axis}",
         EngineValue::Output(|n, at| n.command.anchor[at.i]),
     )
-    .unit("m"),
+    .si_unit("m"),
 ];
 
 /// The counters and codes (Integer outputs).
@@ -586,7 +586,7 @@ pub(super) fn variables_of(fresh: &EngineUnit) -> Vec<EngineVariable> {
         variability: Variability::Fixed,
         initial: Initial::of(Causality::Parameter),
         start: Start::Real(Some(start)),
-        unit,
+        si_unit: unit,
         description: description.to_string(),
         min: None,
         max: None,
@@ -599,7 +599,7 @@ pub(super) fn variables_of(fresh: &EngineUnit) -> Vec<EngineVariable> {
         let mut row = generated(
             spec.name,
             i as u32,
-            spec.unit,
+            spec.si_unit,
             spec.description,
             spec.get(&fresh.params),
             EngineBinding::Param(i),
@@ -612,7 +612,7 @@ pub(super) fn variables_of(fresh: &EngineUnit) -> Vec<EngineVariable> {
         v.push(generated(
             spec.name,
             VR_CONFIG + i as u32,
-            spec.unit,
+            spec.si_unit,
             spec.description,
             spec.get(&fresh.config),
             EngineBinding::Config(i),
@@ -638,7 +638,7 @@ pub(super) fn variables_of(fresh: &EngineUnit) -> Vec<EngineVariable> {
                     variability: row.variability,
                     initial: Initial::of(row.causality),
                     start: row.value.start(fresh),
-                    unit: row.unit,
+                    si_unit: row.si_unit,
                     description: fill(row.description),
                     min: row.range.map(|(lo, _)| lo),
                     max: row.range.map(|(_, hi)| hi),

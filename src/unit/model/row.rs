@@ -127,7 +127,7 @@ pub struct ModelRow {
     /// Variability.
     pub variability: Variability,
     /// Unit symbol (empty if none).
-    pub unit: &'static str,
+    pub si_unit: &'static str,
     /// Description.
     pub description: &'static str,
     /// Allowed range of a Real parameter (checked on write, declared as min and max).
@@ -169,7 +169,7 @@ impl ModelRow {
             vr,
             causality: Causality::Parameter,
             variability: Variability::Fixed,
-            unit: "",
+            si_unit: "",
             description,
             range: None,
             depends_on: &[],
@@ -192,7 +192,7 @@ impl ModelRow {
             vr,
             causality: Causality::Input,
             variability: Variability::Continuous,
-            unit,
+            si_unit: unit,
             description,
             range: None,
             depends_on: &[],
@@ -218,7 +218,7 @@ impl ModelRow {
             vr,
             causality: Causality::Output,
             variability: Variability::Continuous,
-            unit,
+            si_unit: unit,
             description,
             range: None,
             depends_on: &[],
@@ -239,7 +239,7 @@ impl ModelRow {
             vr,
             causality: Causality::Output,
             variability: Variability::Discrete,
-            unit: "",
+            si_unit: "",
             description,
             range: None,
             depends_on: &[],
@@ -249,8 +249,11 @@ impl ModelRow {
     }
 
     /// This row with a unit.
-    pub(super) const fn unit(self, unit: &'static str) -> Self {
-        ModelRow { unit, ..self }
+    pub(super) const fn si_unit(self, unit: &'static str) -> Self {
+        ModelRow {
+            si_unit: unit,
+            ..self
+        }
     }
 
     /// This row with an allowed range.

@@ -67,7 +67,7 @@ pub const MODEL_ROWS: &[ModelRow] = &[
             signal: None,
         },
     )
-    .unit("m")
+    .si_unit("m")
     .range(-0.5, 0.5),
     ModelRow::parameter(
         "init.xd0",
@@ -79,7 +79,7 @@ pub const MODEL_ROWS: &[ModelRow] = &[
             signal: None,
         },
     )
-    .unit("m/s")
+    .si_unit("m/s")
     .range(-0.5, 0.5),
     ModelRow::parameter(
         "strategy",
@@ -252,7 +252,7 @@ pub(super) fn variables_of(fresh: &ModelUnit) -> Vec<Variable> {
             variability: Variability::Fixed,
             initial: Initial::Exact,
             start: Start::Real(Some(spec.get(&fresh.params))),
-            unit: spec.unit,
+            si_unit: spec.si_unit,
             description: spec.description.to_string(),
             min: Some(spec.min),
             max: Some(spec.max),
@@ -275,7 +275,7 @@ pub(super) fn variables_of(fresh: &ModelUnit) -> Vec<Variable> {
             variability: row.variability,
             initial: Initial::of(row.causality),
             start: row.value.start(fresh),
-            unit: row.unit,
+            si_unit: row.si_unit,
             description: row.description.to_string(),
             min: row.range.map(|(lo, _)| lo),
             max: row.range.map(|(_, hi)| hi),
@@ -292,7 +292,7 @@ pub(super) fn variables_of(fresh: &ModelUnit) -> Vec<Variable> {
             variability: Variability::Continuous,
             initial: Initial::Calculated,
             start: Start::Real(None),
-            unit: s.unit,
+            si_unit: s.si_unit,
             description: s.description.to_string(),
             min: None,
             max: None,
