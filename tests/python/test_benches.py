@@ -1,0 +1,84 @@
+"""Smoke run of the peer benchmarks (``benches/run.sh --quick``, seconds): the checks that must hold
+before BENCHMARKS.md may compare any time. The hand-written C LIPM FMU gives LIPM.fmu's
+trajectories (1e-12), and every study peer (C, numpy RK4, scipy RK45, Octave ode45) recovers
+exactly the grid points ``ipm study`` recovers. The timings themselves are not checked here:
+benchmarks are not part of the timed test suite.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from fmu_support import REPO
+from telemetry_helpers import ipm_binary
+
+MAPS = ["lipm ankle", "lippfm ankle+hip"]
+ALWAYS = ["C (gcc -O2)", "numpy, vectorised RK4", "scipy solve_ivp RK45"]
+OCTAVE = "GNU Octave ode45"
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc is not installed: the C peers cannot be built")
+    out = tmp_path_factory.mktemp("benches")
+    env = dict(os.environ, PYTHON=sys.executable, IPM_BIN=str(ipm_binary()))
+    p = subprocess.run(
+        [str(REPO / "benches" / "run.sh"), "--quick", "--json", str(out / "results.json"),
+         "--out", str(out / "BENCHMARKS.md")],
+        capture_output=True, text=True, env=env, timeout=600,
+    )
+    results = out / "results.json"
+    assert results.exists(), f"benches/run.sh --quick wrote no results ({p.returncode}):\n{p.stderr[-4000:]}"
+    res = json.loads(results.read_text())
+    res["returncode"], res["stderr"] = p.returncode, p.stderr
+    res["report"] = (out / "BENCHMARKS.md").read_text()
+    return res
+
+
+def test_c_fmu_gives_our_trajectories(quick):
+    fmu = quick["fmu"]
+    assert fmu["check"], quick["stderr"][-3000:]
+    for case in fmu["check"]:
+        assert case["pass"], case
+        assert case["max_abs_diff"] <= 1e-12, case
+    assert fmu["check_pass"]
+    # The timing and counting ran, on both FMUs, for every scenario it covers.
+    assert {t["scenario"] for t in fmu["time"]} >= {"rest-1ms", "rest-10ms", "push-1ms", "push-10ms", "getreal"}
+    assert all(t["ours_ns"] > 0 and t["c_ns"] > 0 for t in fmu["time"])
+
+
+@pytest.mark.parametrize("peer", ALWAYS)
+def test_study_peer_recovers_what_ours_does(quick, peer):
+    study = quick["study"]
+    ours = study["ours"]["1"]
+    maps = study["peers"][peer]
+    for name in MAPS:
+        assert maps[name]["runs"] == ours[name]["runs"] == 231, (peer, name)
+        assert maps[name]["recovered"] == ours[name]["recovered"], (peer, name)
+        assert maps[name]["outcomes"] == ours[name]["outcomes"], (peer, name)
+    assert study["match"][peer]
+    # One or two threads, our maps are the same.
+    assert all(study["ours"]["2"][n]["outcomes"] == ours[n]["outcomes"] for n in MAPS)
+
+
+def test_octave_peer_recovers_what_ours_does(quick):
+    if not shutil.which("octave-cli"):
+        pytest.skip("GNU Octave is not installed (apt-get install -y octave): the ode45 peer is not run")
+    study = quick["study"]
+    assert study["octave"] and OCTAVE in study["peers"], quick["stderr"][-3000:]
+    maps = study["peers"][OCTAVE]
+    # --quick runs Octave on the points our study decides within 0.3 s only; compare there.
+    assert all(maps[n]["runs"] > 0 for n in MAPS)
+    assert study["match"][OCTAVE], {n: maps[n]["outcomes"] for n in MAPS}
+
+
+def test_quick_run_succeeds_and_reports(quick):
+    assert quick["returncode"] == 0, quick["stderr"][-3000:]
+    report = quick["report"]
+    assert "ours / C" in report and "every point as ours" in report
+    assert "**NO**" not in report
