@@ -17,7 +17,9 @@ viewer_pkgs="xvfb xauth mesa-vulkan-drivers libvulkan1 libgl1-mesa-dri libegl1 l
 # The benchmark peers' smoke run (tests/python/test_benches.py): GNU Octave's ode45 study and
 # callgrind instruction counts (about 70 s to install Octave on a fresh machine).
 bench_pkgs="octave valgrind"
-for pkg in libclang-dev pkg-config libfontconfig1-dev libfreetype-dev python3-venv $viewer_pkgs $bench_pkgs; do
+# Zenoh through a router across network namespaces (tests/python/test_netns.py): ip and tc.
+net_pkgs="iproute2"
+for pkg in libclang-dev pkg-config libfontconfig1-dev libfreetype-dev python3-venv $viewer_pkgs $bench_pkgs $net_pkgs; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done
 if [ ${#need[@]} -gt 0 ]; then
