@@ -353,14 +353,26 @@ macro_rules! wire_struct {
     };
 }
 
-/// Declares an enum's stable one-byte codes once: `code()`, `from_code()` and its [`Wire`]
-/// form all come from the one list, so variable tables and saved states agree.
+/// Declares an enum with stable one-byte codes, each written once beside its variant
+/// (`Idle = 0`): the enum (`repr(u8)`), `code()`, `from_code()` and its [`Wire`] form all come
+/// from that one list, so variable tables and saved states agree and a new variant never shifts
+/// an old one.
 macro_rules! stable_codes {
-    ($t:ident { $($v:ident = $c:literal),* $(,)? }) => {
+    (
+        $(#[$meta:meta])*
+        $vis:vis enum $t:ident {
+            $( $(#[$vmeta:meta])* $v:ident = $c:literal ),* $(,)?
+        }
+    ) => {
+        $(#[$meta])*
+        #[repr(u8)]
+        $vis enum $t {
+            $( $(#[$vmeta])* $v = $c, )*
+        }
         impl $t {
             #[doc = concat!("The stable code of the variant: ", $(stringify!($v), " ", $c, "; ",)* ".")]
             pub fn code(self) -> u8 {
-                match self { $( $t::$v => $c, )* }
+                self as u8
             }
             #[doc = concat!("The variant of a code from [`", stringify!($t), "::code`].")]
             pub fn from_code(code: u8) -> Option<Self> {
@@ -499,12 +511,13 @@ mod tests {
         assert!(e.to_string().starts_with("unit state: length"), "{e}");
     }
 
-    #[derive(Debug, Clone, Copy, PartialEq)]
-    enum Gait {
-        Walk,
-        Run,
+    stable_codes! {
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        enum Gait {
+            Walk = 0,
+            Run = 7,
+        }
     }
-    stable_codes!(Gait { Walk = 0, Run = 7 });
 
     #[test]
     fn stable_codes_are_the_declared_ones() {

@@ -44,28 +44,23 @@ pub enum Control {
     External,
 }
 
-/// Why a run was declared fallen.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub enum FallReason {
-    /// The capture point left the region any remaining actuation can bring back.
-    CapturePointBeyondReach,
-    /// The COM is far outside the support.
-    ComFarOutsideFoot,
-    /// The flywheel angle exceeded its limit.
-    FlywheelAngleLimit,
-    /// The height left its range.
-    HeightRange,
-    /// The state became NaN or infinite.
-    NotFinite,
+// The codes are stable: variable tables and saved states use them.
+crate::codec::stable_codes! {
+    /// Why a run was declared fallen.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+    pub enum FallReason {
+        /// The capture point left the region any remaining actuation can bring back.
+        CapturePointBeyondReach = 0,
+        /// The COM is far outside the support.
+        ComFarOutsideFoot = 1,
+        /// The flywheel angle exceeded its limit.
+        FlywheelAngleLimit = 2,
+        /// The height left its range.
+        HeightRange = 3,
+        /// The state became NaN or infinite.
+        NotFinite = 4,
+    }
 }
-
-crate::codec::stable_codes!(FallReason {
-    CapturePointBeyondReach = 0,
-    ComFarOutsideFoot = 1,
-    FlywheelAngleLimit = 2,
-    HeightRange = 3,
-    NotFinite = 4,
-});
 
 impl FallReason {
     /// Short text for files and logs.

@@ -194,10 +194,11 @@ pub fn report(prefix: &str, s: &PublisherStats) -> (Level, String) {
             CLOSE_TIMEOUT.as_secs_f64()
         ));
     }
+    text.push_str(&s.confirmation());
     if let Some(e) = &s.last_error {
         text.push_str(&format!("; last error: {e}"));
     }
-    let level = if s.samples_dropped > 0 || s.events_dropped > 0 {
+    let level = if s.samples_dropped > 0 || s.events_dropped > 0 || s.unconfirmed() > 0 {
         Level::Warning
     } else {
         Level::Info

@@ -10,20 +10,17 @@ use super::recovery::RecoverySet;
 use crate::models::ModelKind;
 use crate::params::Params;
 
-/// Where the plant lives.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PlantKind {
-    /// One core model per axis inside the engine.
-    Internal,
-    /// Outside: its state is set with `set_plant_state`, the engine sends `PlantCommand`s.
-    External,
-}
-
 // The codes are stable: variable tables and saved states use them.
-crate::codec::stable_codes!(PlantKind {
-    Internal = 0,
-    External = 1
-});
+crate::codec::stable_codes! {
+    /// Where the plant lives.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub enum PlantKind {
+        /// One core model per axis inside the engine.
+        Internal = 0,
+        /// Outside: its state is set with `set_plant_state`, the engine sends `PlantCommand`s.
+        External = 1,
+    }
+}
 
 /// Walking-engine parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -92,27 +92,22 @@ impl RecoverySet {
     }
 }
 
-/// The strategy in use, from the least to the most drastic.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default)]
-pub enum Strategy {
-    /// No feedback (standing or walking on the plan alone).
-    #[default]
-    None,
-    /// CoP modulation within the support polygon.
-    Ankle,
-    /// Flywheel torque beyond what the polygon allows.
-    Hip,
-    /// The current step was re-aimed (latched until the step ends).
-    Step,
-}
-
 // The codes are stable: variable tables and saved states use them.
-crate::codec::stable_codes!(Strategy {
-    None = 0,
-    Ankle = 1,
-    Hip = 2,
-    Step = 3
-});
+crate::codec::stable_codes! {
+    /// The strategy in use, from the least to the most drastic.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default)]
+    pub enum Strategy {
+        /// No feedback (standing or walking on the plan alone).
+        #[default]
+        None = 0,
+        /// CoP modulation within the support polygon.
+        Ankle = 1,
+        /// Flywheel torque beyond what the polygon allows.
+        Hip = 2,
+        /// The current step was re-aimed (latched until the step ends).
+        Step = 3,
+    }
+}
 
 impl Strategy {
     /// Name for logs and string outputs.

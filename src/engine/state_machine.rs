@@ -15,27 +15,22 @@
 //!
 //! Time comparisons allow 1e-9 s so that a phase of a whole number of ticks ends on its tick.
 
-/// The four states.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum WalkState {
-    /// Standing on both feet, no walking trajectories.
-    #[default]
-    Idle,
-    /// Shifting the COM from between the feet onto the first support foot.
-    Initialize,
-    /// One foot on the ground, the other swinging.
-    SingleSupport,
-    /// Both feet on the ground, the ZMP moving to the next support foot.
-    DoubleSupport,
-}
-
 // The codes are stable: variable tables and saved states use them.
-crate::codec::stable_codes!(WalkState {
-    Idle = 0,
-    Initialize = 1,
-    SingleSupport = 2,
-    DoubleSupport = 3,
-});
+crate::codec::stable_codes! {
+    /// The four states.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    pub enum WalkState {
+        /// Standing on both feet, no walking trajectories.
+        #[default]
+        Idle = 0,
+        /// Shifting the COM from between the feet onto the first support foot.
+        Initialize = 1,
+        /// One foot on the ground, the other swinging.
+        SingleSupport = 2,
+        /// Both feet on the ground, the ZMP moving to the next support foot.
+        DoubleSupport = 3,
+    }
+}
 
 impl WalkState {
     /// Name for logs and string outputs.

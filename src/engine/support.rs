@@ -90,18 +90,18 @@ impl Mul<f64> for Vec2 {
     }
 }
 
-/// Which foot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Foot {
-    /// Left foot (+y side).
-    #[default]
-    Left,
-    /// Right foot (-y side).
-    Right,
-}
-
 // The codes are stable: variable tables and saved states use them.
-crate::codec::stable_codes!(Foot { Left = 0, Right = 1 });
+crate::codec::stable_codes! {
+    /// Which foot.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    pub enum Foot {
+        /// Left foot (+y side).
+        #[default]
+        Left = 0,
+        /// Right foot (-y side).
+        Right = 1,
+    }
+}
 
 impl Foot {
     /// The other foot.

@@ -204,6 +204,9 @@ pub fn publish_study(
         sum.events_dropped += s.events_dropped;
         sum.subscriber_matched &= s.subscriber_matched;
         sum.close_timed_out |= s.close_timed_out;
+        if let Some(c) = s.samples_confirmed {
+            sum.samples_confirmed = Some(sum.samples_confirmed.unwrap_or(0) + c);
+        }
         if s.last_error.is_some() {
             sum.last_error = s.last_error;
         }

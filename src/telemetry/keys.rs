@@ -1,4 +1,4 @@
-//! The key space: `ipm/<run>/<unit>/state`, `.../event` and `.../params`.
+//! The key space: `ipm/<run>/<unit>/state`, `.../event`, `.../params` and `.../received`.
 //!
 //! A run id and a unit name are single key chunks: non-empty, without `/` and without Zenoh's
 //! wildcard and selector characters (`*`, `$`, `?`, `#`), so every key is a plain key
@@ -16,6 +16,9 @@ pub enum StreamKind {
     Event,
     /// Run parameters (published once, also a queryable).
     Params,
+    /// What a recorder has written of the unit (a queryable of every recorder: the publisher
+    /// asks it before it closes, so samples lost on the way are reported, not called sent).
+    Received,
 }
 
 impl StreamKind {
@@ -25,6 +28,7 @@ impl StreamKind {
             StreamKind::State => "state",
             StreamKind::Event => "event",
             StreamKind::Params => "params",
+            StreamKind::Received => "received",
         }
     }
 }
@@ -73,6 +77,7 @@ pub fn parse(key: &str) -> Option<(&str, &str, StreamKind)> {
         "state" => StreamKind::State,
         "event" => StreamKind::Event,
         "params" => StreamKind::Params,
+        "received" => StreamKind::Received,
         _ => return None,
     };
     Some((run, unit, stream))

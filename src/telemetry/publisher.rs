@@ -83,6 +83,31 @@ pub struct PublisherStats {
     pub last_error: Option<String>,
     /// Whether close gave up waiting for the sender thread.
     pub close_timed_out: bool,
+    /// Samples a recorder confirmed it wrote (its `received` queryable), asked before the
+    /// session closes; `None` when no recorder answered. Fewer than `samples_sent` means some
+    /// were lost on the way (a router, a closed link) although they were put.
+    pub samples_confirmed: Option<u64>,
+}
+
+impl PublisherStats {
+    /// Samples put but not confirmed by any recorder that answered (0 when none answered).
+    pub fn unconfirmed(&self) -> u64 {
+        self.samples_confirmed
+            .map_or(0, |c| self.samples_sent.saturating_sub(c))
+    }
+
+    /// What the recorders confirmed, for reports: `; all confirmed by a recorder`, `; 12 of them
+    /// not confirmed by a recorder`, or nothing when no recorder answered.
+    pub fn confirmation(&self) -> String {
+        match self.samples_confirmed {
+            None => String::new(),
+            Some(_) if self.unconfirmed() == 0 => "; all confirmed by a recorder".into(),
+            Some(_) => format!(
+                "; {} of them not confirmed by a recorder",
+                self.unconfirmed()
+            ),
+        }
+    }
 }
 
 enum Outgoing {
@@ -205,6 +230,10 @@ impl Publisher {
 
         let (tx, rx) = mpsc::sync_channel::<Outgoing>(config.queue_len.max(1));
         let (done_tx, done_rx) = mpsc::channel();
+        let asker = z.clone();
+        let received_key = key(run, unit, StreamKind::Received);
+        // Half the close time for the recorder's confirmation, the rest for draining.
+        let confirm_within = config.close_timeout / 2;
         let worker = std::thread::Builder::new()
             .name(format!("ipm-pub-{unit}"))
             .spawn(move || {
@@ -234,6 +263,13 @@ impl Publisher {
                             }
                         },
                     }
+                }
+                // Holding the session open while a recorder confirms also lets what is still
+                // in flight arrive: through a router the tail was lost when it closed at once.
+                let listened = state.matching_status().wait().is_ok_and(|m| m.matching());
+                if s.samples_sent > 0 && listened {
+                    s.samples_confirmed =
+                        confirmed(&asker, &received_key, s.samples_sent, confirm_within);
                 }
                 let _ = done_tx.send(s);
             })
@@ -303,6 +339,7 @@ impl Publisher {
                     stats.samples_dropped += w.samples_dropped;
                     stats.events_dropped += w.events_dropped;
                     stats.last_error = w.last_error.or(stats.last_error);
+                    stats.samples_confirmed = w.samples_confirmed;
                     if let Some(h) = self.worker.take() {
                         let _ = h.join();
                     }
@@ -344,6 +381,41 @@ impl Publisher {
         if late {
             self.flush();
         }
+    }
+}
+
+/// Asks the recorders how many samples of the unit they wrote (`key` is its `received` key)
+/// until one has all `sent` or `within` has passed; the highest count any answered.
+fn confirmed(session: &zenoh::Session, key: &str, sent: u64, within: Duration) -> Option<u64> {
+    let deadline = Instant::now() + within;
+    let mut best: Option<u64> = None;
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return best;
+        }
+        if let Ok(replies) = session
+            .get(key)
+            .timeout(left.min(Duration::from_millis(500)))
+            .wait()
+        {
+            while let Ok(reply) = replies.recv() {
+                let n = reply.result().ok().and_then(|s| {
+                    String::from_utf8(s.payload().to_bytes().into_owned())
+                        .ok()?
+                        .trim()
+                        .parse::<u64>()
+                        .ok()
+                });
+                if let Some(n) = n {
+                    best = Some(best.map_or(n, |b| b.max(n)));
+                }
+            }
+        }
+        if best.is_some_and(|b| b >= sent) {
+            return best;
+        }
+        std::thread::sleep(Duration::from_millis(20));
     }
 }
 

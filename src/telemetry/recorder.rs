@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
@@ -54,11 +54,15 @@ struct UnitSeen {
     params: bool,
 }
 
+/// Samples written per (run, unit), shared with the `received` queryable.
+type Written = Arc<Mutex<HashMap<(String, String), u64>>>;
+
 /// Checks, counts and writes messages (no network).
 pub struct Ingest {
     sinks: Sinks,
     stats: RecorderStats,
     units: HashMap<(String, String), UnitSeen>,
+    written: Written,
 }
 
 impl Ingest {
@@ -68,6 +72,7 @@ impl Ingest {
             sinks,
             stats: RecorderStats::default(),
             units: HashMap::new(),
+            written: Written::default(),
         }
     }
 
@@ -143,6 +148,9 @@ impl Ingest {
                 self.sinks.state_shared(Arc::new(b))?;
                 self.stats.batches += 1;
                 self.stats.samples += n;
+                if let Ok(mut w) = self.written.lock() {
+                    *w.entry(id.clone()).or_default() += n;
+                }
             }
             Message::Event(e) => {
                 if e.seq > seen.next_event {
@@ -162,6 +170,15 @@ impl Ingest {
             }
         }
         Ok(wants_params.then_some(id))
+    }
+
+    /// Samples of `run`/`unit` handed to the files so far.
+    pub fn written(&self, run: &str, unit: &str) -> u64 {
+        self.written.lock().map_or(0, |w| {
+            w.get(&(run.to_string(), unit.to_string()))
+                .copied()
+                .unwrap_or(0)
+        })
     }
 
     /// Makes the files crash-safe up to now.
@@ -207,10 +224,45 @@ impl RecorderConfig {
 
 type Incoming = (String, Vec<u8>);
 
+/// How long a stopping recorder still answers `received` queries.
+const RECEIVED_LINGER: Duration = Duration::from_millis(300);
+
+/// The `received` queryable: for `ipm/<run>/<unit>/received`, the samples of that unit written
+/// so far, as decimal text (no reply for a unit never seen).
+fn serve_received(
+    session: &TelemetrySession,
+    written: &Written,
+) -> Result<zenoh::query::Queryable<()>, TelemetryError> {
+    let written = Arc::clone(written);
+    let pattern = format!("{}/*/*/{}", keys::ROOT, StreamKind::Received.as_str());
+    session
+        .session
+        .declare_queryable(pattern.clone())
+        .callback(move |q| {
+            let key = q.key_expr().as_str().to_string();
+            let Some((run, unit, StreamKind::Received)) = keys::parse(&key) else {
+                return;
+            };
+            let n = written
+                .lock()
+                .ok()
+                .and_then(|w| w.get(&(run.to_string(), unit.to_string())).copied());
+            if let Some(n) = n {
+                if let Err(e) = q.reply(key.clone(), n.to_string()).wait() {
+                    tracing::warn!("replying to {key}: {e}");
+                }
+            }
+        })
+        .wait()
+        .map_err(|e| TelemetryError::Zenoh(format!("declaring the queryable {pattern}: {e}")))
+}
+
 /// A Zenoh subscriber writing into sinks.
 pub struct Recorder {
     session: TelemetrySession,
     subscriber: Option<zenoh::pubsub::Subscriber<()>>,
+    /// Answers `ipm/<run>/<unit>/received` with the samples of that unit written so far.
+    received: Option<zenoh::query::Queryable<()>>,
     tx: SyncSender<Incoming>,
     rx: Receiver<Incoming>,
     /// Payload bytes in the queue now (the subscriber adds, the recording loop subtracts).
@@ -228,16 +280,28 @@ impl Recorder {
         let queued_bytes = Arc::new(AtomicUsize::new(0));
         let closing = Arc::new(AtomicBool::new(false));
         match Self::subscribe(config, Arc::clone(&queued_bytes), Arc::clone(&closing)) {
-            Ok((session, subscriber, tx, rx)) => Ok(Self {
-                session,
-                subscriber: Some(subscriber),
-                tx,
-                rx,
-                queued_bytes,
-                closing,
-                ingest: Ingest::new(sinks),
-                checkpoint_every: config.checkpoint_every,
-            }),
+            Ok((session, subscriber, tx, rx)) => {
+                let ingest = Ingest::new(sinks);
+                let received = match serve_received(&session, &ingest.written) {
+                    Ok(q) => Some(q),
+                    Err(e) => {
+                        // Publishers then report their samples as unconfirmed: nothing is lost.
+                        tracing::warn!("{e}");
+                        None
+                    }
+                };
+                Ok(Self {
+                    session,
+                    subscriber: Some(subscriber),
+                    received,
+                    tx,
+                    rx,
+                    queued_bytes,
+                    closing,
+                    ingest,
+                    checkpoint_every: config.checkpoint_every,
+                })
+            }
             Err(e) => {
                 sinks.discard();
                 Err(e)
@@ -373,6 +437,13 @@ impl Recorder {
         }
         let finished = self.ingest.finish();
         let stats = self.ingest.stats().clone();
+        if let Some(q) = self.received.take() {
+            // A publisher still asking what was written (it asks every few tens of ms while it
+            // closes) gets the final count, not silence, when the recorder ends right after the
+            // last sample (`--samples N`, a signal).
+            std::thread::sleep(RECEIVED_LINGER);
+            let _ = q.undeclare().wait();
+        }
         self.session.clone().close();
         result?;
         Ok((stats, finished?))

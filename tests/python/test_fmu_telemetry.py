@@ -8,6 +8,7 @@ lacks `ipm record` (see telemetry_helpers.telemetry_skip_reason).
 """
 
 import json
+import re
 import os
 import subprocess
 import sys
@@ -180,7 +181,12 @@ def test_two_instances_stream_from_one_process_that_exits_cleanly(extracted, tmp
         code, _, err = finish(proc)
     assert r.returncode == 0, r.stderr
     lines = json.loads(r.stdout.strip().splitlines()[-1])
-    assert sorted(lines) == sorted(f"fmi2Terminate: telemetry ipm/two/inst_{m}: 201 samples, 201 sent, 0 dropped" for m in folders), lines
+    # A recorder still running when an instance ends confirms its samples; this one stops at the
+    # last sample (--samples), so the second may end unconfirmed: both reports are right.
+    assert len(lines) == 2, lines
+    for m in folders:
+        pattern = rf"fmi2Terminate: telemetry ipm/two/inst_{m}: 201 samples, 201 sent, 0 dropped(; all confirmed by a recorder)?"
+        assert any(re.fullmatch(pattern, line) for line in lines), (m, lines)
     assert code == 0, err
     samples = mcap_samples(mcap)
     assert sorted(samples) == [("two", "inst_ELIPPFM"), ("two", "inst_LIPM")]

@@ -23,10 +23,11 @@ Two set-ups, both in docs/telemetry.md ("Two machines through a router"):
 
 Checks: the recording made through the router is complete and identical, message for message,
 to a loopback recording of the same study, and an FMU's samples arrive complete and equal to
-what `fmi2GetReal` returned. A strict xfail documents a bug: with the publisher's link
-throttled, the end of the stream is lost through the router while the study reports it sent.
-Skipped, with the reason, where namespaces cannot be made (not root, no `ip`, `ip netns add`
-or veth pairs refused). About 25 s, most of it the xfail's bounded wait and packaging the FMUs.
+what `fmi2GetReal` returned. With the publisher's link throttled, every sample still arrives
+or the loss is reported: a publisher keeps its session open until a recorder confirms what it
+wrote (the recorder's `received` queryable); through a router the tail used to be lost while the
+study reported it sent. Skipped, with the reason, where namespaces cannot be made (not root, no
+`ip`, `ip netns add` or veth pairs refused). About 25 s, most of it packaging the FMUs.
 """
 
 import json
@@ -53,13 +54,15 @@ PREFIX = "ipmtest"  # namespaces are PREFIX-<pytest pid>-<random>-<role>
 ROUTER_P, PUB = "10.231.0.1", "10.231.0.2"  # router <-> publisher link, 10.231.0.0/30
 ROUTER_C, REC = "10.231.0.5", "10.231.0.6"  # router <-> recorder link, 10.231.0.4/30
 PORTS = {"zenohd": 7447, "regions": 7448}
-# Known bug (test_a_slow_link_loses_no_tail_through_the_router): through a router, what a
-# publisher has queued when it closes its session is lost, while it reports every sample sent.
-# An FMU whose host calls fmi2Terminate right after the last step (as fmpy's simulate_fmu does)
-# lost its whole stream so in about 1 run of 10-40 on this machine under load (the recorder got
-# the parameters and no sample). The FMU test waits this long before fmi2Terminate, so that it
-# checks the path through the router, not that race; IPM_NETNS_LINGER=0 runs it without.
-LINGER = float(os.environ.get("IPM_NETNS_LINGER", "1.0"))
+# Through a router, what a publisher had queued when it closed its session was lost, while it
+# reported every sample sent; an FMU whose host calls fmi2Terminate right after the last step
+# (as fmpy's simulate_fmu does) lost its whole stream so about 1 run in 10-40. The publisher now
+# waits for a recorder's confirmation before it closes, so the FMU test terminates at once by
+# default; IPM_NETNS_LINGER=1 waits that long before fmi2Terminate.
+LINGER = float(os.environ.get("IPM_NETNS_LINGER", "0"))
+# What a publisher adds to its report when a recorder confirmed every sample (absent when the
+# recorder stopped before it was asked: --samples N ends it at the last one).
+CONFIRMED = "(; all confirmed by a recorder)?"
 STEP_TIMEOUT = 60.0  # the bound of any one wait in this module (each normally takes 1-3 s)
 DT = 1e-3
 
@@ -352,7 +355,7 @@ def test_study_recorded_through_the_router_equals_the_loopback_recording(kind, n
     code, out, err = netns.run("pub", [th.ipm_binary(), "study", *STUDY, "--out", tmp_path / "study", "--run", "netns",
                                        "--publish", "--connect", f"tcp/{ROUTER_P}:{port}", "--wait-subscriber", "20"])
     assert code == 0, f"the study failed ({code}):\n{out}\n{err}"
-    assert re.search(rf"published run netns: {n} samples sent, 0 dropped, \d+ events\n", out), out
+    assert re.search(rf"published run netns: {n} samples sent, 0 dropped, \d+ events{CONFIRMED}\n", out), out
     rec_out, rec_err = finish(rec, "the recorder (--samples)")
     assert f"record: {n} samples" in rec_out and "skipped 0 malformed and 0 foreign messages; 0 messages missing" in rec_out, rec_out
     assert "reachable from other machines" not in rec_err + err  # connect only: neither listens
@@ -393,7 +396,9 @@ def test_fmu_streams_through_the_router_completely(kind, netns, routers, extract
                         context=f"FMU: {host['report']} {host['warnings']}\n{err}")
     assert f"record: {steps + 1} samples" in rec_out and "0 messages missing" in rec_out, rec_out
     assert host["warnings"] == [], host["warnings"]
-    assert host["report"] == [f"fmi2Terminate: telemetry ipm/{run}/plant: {steps + 1} samples, {steps + 1} sent, 0 dropped"], host
+    assert len(host["report"]) == 1 and re.fullmatch(
+        rf"fmi2Terminate: telemetry ipm/{run}/plant: {steps + 1} samples, {steps + 1} sent, 0 dropped{CONFIRMED}",
+        host["report"][0]), host
     got = th.mcap_samples(mcap)
     assert list(got) == [(run, "plant")], list(got)
     rows = [[float.fromhex(v) for v in r] for r in host["rows"]]
@@ -404,8 +409,6 @@ def test_fmu_streams_through_the_router_completely(kind, netns, routers, extract
             assert struct.pack("<d", sample[name]) == struct.pack("<d", value), (k, name)
 
 
-@pytest.mark.xfail(strict=True, reason="bug: through a router, a publisher that closes its session loses what is "
-                   "still queued, and reports it sent (see LINGER)")
 def test_a_slow_link_loses_no_tail_through_the_router(netns, routers, loopback, tmp_path):
     """The publisher's link throttled to 2 Mbit/s (the study's 1988 samples take about a
     second): every sample must still reach the recorder, or the study must report the loss."""
@@ -425,7 +428,9 @@ def test_a_slow_link_loses_no_tail_through_the_router(netns, routers, loopback, 
         assert code == 0, err
     finally:
         sh([*tc, "del", "dev", "eth0", "root"], check=False)
-    if f"{n} samples sent, 0 dropped" in out:
-        finish(rec, "the recorder (--samples)", timeout=5, context=out)
-    elif rec.poll() is None:  # the study reported the loss: that is a fix too
-        th.stop(rec, timeout=5)
+    if "not confirmed by a recorder" in out:  # the loss is reported, not called sent
+        if rec.poll() is None:
+            th.stop(rec, timeout=5)
+        return
+    assert f"{n} samples sent, 0 dropped" in out, out
+    finish(rec, "the recorder (--samples)", timeout=5, context=out)

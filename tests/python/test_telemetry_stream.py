@@ -294,6 +294,24 @@ def test_restart_writes_a_new_file_and_never_overwrites(tmp_path):
     th.mcap_messages(tmp_path / "rec-1.mcap")  # finished cleanly, readable
 
 
+def test_a_running_recorder_confirms_every_published_sample(tmp_path):
+    # The publisher asks the recorder's `received` queryable before it closes its session, so
+    # "sent" is backed by what the recorder wrote (a tail lost on the way would be reported).
+    port = th.free_port()
+    rec = th.start(["record", "--mcap", tmp_path / "rec.mcap", "--listen", f"tcp/127.0.0.1:{port}"])
+    try:
+        assert th.wait_for_port(port), "the recorder did not listen"
+        r = th.run_ipm(["study", *GRID, "--out", tmp_path / "study", "--run", "confirm", "--publish",
+                        "--connect", f"tcp/127.0.0.1:{port}", "--wait-subscriber", "20"])
+    finally:
+        code, out, err = th.stop(rec)
+    assert code == 0, err
+    assert "0 dropped" in r.stdout and "; all confirmed by a recorder" in r.stdout, r.stdout
+    recorded = int(out.split("record: ")[1].split(" samples")[0])
+    sent = int(r.stdout.split("published run confirm: ")[1].split(" samples")[0])
+    assert recorded == sent > 0, (out, r.stdout)
+
+
 def test_a_recorder_that_cannot_start_leaves_no_file_and_no_numbered_names(tmp_path):
     import socket
     import subprocess

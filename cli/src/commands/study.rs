@@ -261,7 +261,7 @@ pub fn after_study(args: &StudyTelemetryArgs, res: &study::StudyResults) -> CliR
         session.close();
         let stats = stats?;
         println!(
-            "study: published run {run}: {} samples sent, {} dropped, {} events{}",
+            "study: published run {run}: {} samples sent, {} dropped, {} events{}{}",
             stats.samples_sent,
             stats.samples_dropped,
             stats.events_sent,
@@ -269,7 +269,8 @@ pub fn after_study(args: &StudyTelemetryArgs, res: &study::StudyResults) -> CliR
                 ""
             } else {
                 " (no subscriber matched)"
-            }
+            },
+            stats.confirmation()
         );
     }
     Ok(())
