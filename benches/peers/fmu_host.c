@@ -20,6 +20,7 @@
 #include <time.h>
 
 #include "fmi2_min.h"
+#include "fmu_files.h"
 
 /* Value references shared by both FMUs (ipm's src/unit/model/table.rs; lipm_fmu.c). */
 #define VR_XD0 29
@@ -58,37 +59,6 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status st,
 }
 static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
 
-static void die(const char *what, const char *detail) {
-    fprintf(stderr, "fmu_host: %s: %s\n", what, detail);
-    exit(2);
-}
-
-static char *slurp(const char *path) {
-    FILE *f = fopen(path, "rb");
-    if (!f) die("cannot open", path);
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *s = malloc((size_t)n + 1);
-    if (fread(s, 1, (size_t)n, f) != (size_t)n) die("cannot read", path);
-    s[n] = 0;
-    fclose(f);
-    return s;
-}
-
-/* attr="value" after `from`, within `[from, end)`. */
-static int attr(const char *from, const char *end, const char *name, char *out, size_t cap) {
-    char key[64];
-    snprintf(key, sizeof key, " %s=\"", name);
-    const char *p = strstr(from, key);
-    if (!p || (end && p >= end)) return 0;
-    p += strlen(key);
-    const char *q = strchr(p, '"');
-    size_t n = (size_t)(q - p) < cap - 1 ? (size_t)(q - p) : cap - 1;
-    memcpy(out, p, n);
-    out[n] = 0;
-    return 1;
-}
 
 static void *sym(Fmu *f, const char *name) {
     void *p = dlsym(f->lib, name);
