@@ -384,19 +384,25 @@ impl Publisher {
     }
 }
 
+/// How long a closing publisher asks before it concludes that no ipm recorder listens.
+const NO_RECORDER_AFTER: Duration = Duration::from_millis(300);
+
 /// Asks the recorders how many samples of the unit they wrote (`key` is its `received` key)
 /// until one has all `sent` or `within` has passed; the highest count any answered.
 fn confirmed(session: &zenoh::Session, key: &str, sent: u64, within: Duration) -> Option<u64> {
-    let deadline = Instant::now() + within;
+    let start = Instant::now();
+    let deadline = start + within;
     let mut best: Option<u64> = None;
     loop {
         let left = deadline.saturating_duration_since(Instant::now());
-        if left.is_zero() {
+        // A recorder of ours answers for every unit it has seen; silence means the subscriber
+        // is something else (a Python script, a bridge): do not hold the close for it.
+        if left.is_zero() || (best.is_none() && start.elapsed() >= NO_RECORDER_AFTER) {
             return best;
         }
         if let Ok(replies) = session
             .get(key)
-            .timeout(left.min(Duration::from_millis(500)))
+            .timeout(left.min(Duration::from_millis(250)))
             .wait()
         {
             while let Ok(reply) = replies.recv() {

@@ -136,6 +136,13 @@ impl Ingest {
         }
         let id = (run.to_string(), unit.to_string());
         let is_new = !self.units.contains_key(&id);
+        if is_new {
+            // From its first message on, a unit gets an answer (0 so far) to `received`: a
+            // publisher that hears nothing knows no ipm recorder is there and stops asking.
+            if let Ok(mut w) = self.written.lock() {
+                w.entry(id.clone()).or_default();
+            }
+        }
         let seen = self.units.entry(id.clone()).or_default();
         let wants_params = is_new && !matches!(msg, Message::Params(_));
         match msg {

@@ -232,10 +232,12 @@ def test_a_recording_of_many_units_falls_back_to_reruns_automatic_layout(tmp_pat
 def test_zenoh_subscriber_decodes_the_ipm_publisher(tmp_path):
     port = th.free_port()
     with th.zenoh_listener(port) as got:
-        th.run_ipm(["study", *GRID, "--out", tmp_path / "study", "--run", "pub",
-                    "--publish", "--connect", f"tcp/127.0.0.1:{port}", "--wait-subscriber", "10"])
+        r = th.run_ipm(["study", *GRID, "--out", tmp_path / "study", "--run", "pub",
+                        "--publish", "--connect", f"tcp/127.0.0.1:{port}", "--wait-subscriber", "10"])
         time.sleep(0.5)
         msgs = list(got)
+    # A plain subscriber has no `received` queryable: nothing is claimed confirmed or lost.
+    assert "confirmed" not in r.stdout, r.stdout
     rows = runs_csv(tmp_path / "study")
     for row in rows:
         unit = unit_of(row)
