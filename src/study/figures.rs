@@ -27,14 +27,14 @@ const RECOVERED: RGBColor = RGBColor(60, 170, 80);
 const FALLEN: RGBColor = RGBColor(240, 205, 60);
 
 /// Something drawable on any plotters backend.
-trait Figure {
+trait Chart {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
     where
         DB::ErrorType: 'static;
 }
 
 /// Writes `<stem>.png` and `<stem>.svg` in `dir` with the same drawing.
-fn both(dir: &Path, stem: &str, size: (u32, u32), fig: &impl Figure) -> Result<(), FigureError> {
+fn both(dir: &Path, stem: &str, size: (u32, u32), fig: &impl Chart) -> Result<(), FigureError> {
     let png = dir.join(format!("{stem}.png"));
     let svg = dir.join(format!("{stem}.svg"));
     let fail = |p: &Path, e: Box<dyn std::error::Error>| FigureError {
@@ -95,7 +95,7 @@ struct MapFigure<'a> {
     legend: Vec<(RGBColor, &'static str)>,
 }
 
-impl Figure for MapFigure<'_> {
+impl Chart for MapFigure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
     where
         DB::ErrorType: 'static,
@@ -297,7 +297,7 @@ struct BarsFigure<'a>(&'a StudyResults);
 /// One bar-chart panel: title, y label, y range, and the value a (model, set) contributes.
 type Panel<'a> = (&'a str, &'a str, f64, Box<dyn Fn(&Combo) -> f64>);
 
-impl Figure for BarsFigure<'_> {
+impl Chart for BarsFigure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
     where
         DB::ErrorType: 'static,

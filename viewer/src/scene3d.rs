@@ -13,7 +13,7 @@ use ipm::telemetry::scene::{Ball, Cuboid, Shape};
 
 use crate::ids::TIMELINE;
 
-type Columns = Vec<SerializedComponentColumn>;
+type ComponentColumns = Vec<SerializedComponentColumn>;
 
 /// Instances per pose.
 fn lengths<T>(rows: &[&[T]]) -> Vec<usize> {
@@ -137,7 +137,7 @@ pub fn send_poses(
 
 fn balls_columns<'a>(
     rows: impl Iterator<Item = &'a [Ball]>,
-) -> Result<Columns, re_sdk::SerializationError> {
+) -> Result<ComponentColumns, re_sdk::SerializationError> {
     let rows: Vec<&[Ball]> = rows.collect();
     let all = || rows.iter().flat_map(|r| r.iter());
     let cols = Points3D::update_fields()
@@ -146,14 +146,14 @@ fn balls_columns<'a>(
         .with_colors(all().map(|b| color(b.rgb)))
         .with_labels(all().map(|b| b.label))
         .columns(lengths(&rows))?
-        .collect::<Columns>();
+        .collect::<ComponentColumns>();
     Ok(cols)
 }
 
 fn lines_columns<'a>(
     rows: impl Iterator<Item = &'a [Vec<[f64; 3]>]>,
     rgb: [u8; 3],
-) -> Result<Columns, re_sdk::SerializationError> {
+) -> Result<ComponentColumns, re_sdk::SerializationError> {
     let rows: Vec<&[Vec<[f64; 3]>]> = rows.collect();
     let all = || rows.iter().flat_map(|r| r.iter());
     let cols = LineStrips3D::update_fields()
@@ -161,11 +161,11 @@ fn lines_columns<'a>(
         .with_colors(all().map(|_| color(rgb)))
         .with_radii(all().map(|_| 0.006f32))
         .columns(lengths(&rows))?
-        .collect::<Columns>();
+        .collect::<ComponentColumns>();
     Ok(cols)
 }
 
-fn boxes_columns(rows: &[&[Cuboid]]) -> Result<Columns, re_sdk::SerializationError> {
+fn boxes_columns(rows: &[&[Cuboid]]) -> Result<ComponentColumns, re_sdk::SerializationError> {
     let all = || rows.iter().flat_map(|r| r.iter());
     let cols = Boxes3D::update_fields()
         .with_centers(all().map(|b| f32s(b.centre)))
@@ -174,14 +174,14 @@ fn boxes_columns(rows: &[&[Cuboid]]) -> Result<Columns, re_sdk::SerializationErr
         .with_colors(all().map(|b| color(b.rgb)))
         .with_many_fill_mode(all().map(|_| FillMode::Solid))
         .columns(lengths(rows))?
-        .collect::<Columns>();
+        .collect::<ComponentColumns>();
     Ok(cols)
 }
 
 fn arrows_columns<'a>(
     rows: impl Iterator<Item = &'a [([f64; 3], [f64; 3])]>,
     rgb: [u8; 3],
-) -> Result<Columns, re_sdk::SerializationError> {
+) -> Result<ComponentColumns, re_sdk::SerializationError> {
     let rows: Vec<&[([f64; 3], [f64; 3])]> = rows.collect();
     let all = || rows.iter().flat_map(|r| r.iter());
     let cols = Arrows3D::update_fields()
@@ -190,6 +190,6 @@ fn arrows_columns<'a>(
         .with_colors(all().map(|_| color(rgb)))
         .with_radii(all().map(|_| 0.008f32))
         .columns(lengths(&rows))?
-        .collect::<Columns>();
+        .collect::<ComponentColumns>();
     Ok(cols)
 }

@@ -201,7 +201,7 @@ impl CallLog {
 // format: on the System V x86-64 and AArch64 Linux ABIs the leading arguments of a variadic call
 // arrive exactly as for a non-variadic one, and the argument is read only when the format is
 // exactly "%s" (ipm's FMUs always log that way).
-type Logger = unsafe extern "C" fn(
+type LoggerFn = unsafe extern "C" fn(
     *mut c_void,
     *const c_char,
     c_int,
@@ -212,7 +212,7 @@ type Logger = unsafe extern "C" fn(
 
 #[repr(C)]
 struct CallbackFunctions {
-    logger: Logger,
+    logger: LoggerFn,
     allocate_memory: unsafe extern "C" fn(usize, usize) -> *mut c_void,
     free_memory: unsafe extern "C" fn(*mut c_void),
     step_finished: Option<unsafe extern "C" fn(*mut c_void, c_int)>,
