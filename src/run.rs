@@ -23,7 +23,7 @@ use serde::Serialize;
 
 use crate::integrate::{rk4, split_interval};
 use crate::model::{BalanceModel, Input, Outputs, State};
-use crate::models::{Model, ModelKind};
+use crate::models::{Model, ModelKind, WithModel};
 use crate::params::{ParamError, Params};
 use crate::strategy::{balance, StrategyError, StrategySet};
 
@@ -168,6 +168,9 @@ pub struct Simulator {
     pub memory: balance::Memory,
     /// Recovery bookkeeping.
     pub monitor: Monitor,
+    /// The monitor's thresholds, derived from `model`, `params` and `control` (which stay as
+    /// they were built: change any of them through a new simulator).
+    pub(crate) limits: Limits,
 }
 
 impl Simulator {
@@ -200,6 +203,7 @@ impl Simulator {
             applied: Input::default(),
             memory: balance::Memory::default(),
             monitor: Monitor::new(),
+            limits: Limits::of(&model, &params, control),
         };
         sim.applied = sim.input_now();
         sim.assess();
@@ -251,12 +255,18 @@ impl Simulator {
     }
 
     fn input_and_memory(&self) -> (Input, balance::Memory) {
+        self.model.with(InputNow(self))
+    }
+
+    /// [`Simulator::input_and_memory`] on the concrete model, the state's outputs at zero input
+    /// (`free`) given.
+    fn input_with<M: BalanceModel>(&self, model: &M, free: &Outputs) -> (Input, balance::Memory) {
         let p = &self.params;
         let mut memory = self.memory;
         let caps = self.model.kind().capabilities();
         let mut u = match self.control {
             Control::Strategy(set) => {
-                let (u, m) = balance::control(&self.model, p, set, &self.state, self.memory);
+                let (u, m) = balance::control(model, p, set, &self.state, free, self.memory);
                 memory = m;
                 u
             }
@@ -292,23 +302,70 @@ impl Simulator {
     /// Advances by `h` s: whole internal steps plus at most one partial step, ending exactly at
     /// the interval's end. The controller is sampled at the start of every internal step.
     pub fn advance(&mut self, h: f64) {
-        let end = self.time() + h;
-        let (whole, rest) = split_interval(h, self.params.dt);
-        for _ in 0..whole {
-            self.step(self.params.dt);
-            self.steps += 1;
-            self.assess();
-        }
-        if rest > 0.0 {
-            self.step(rest);
-            self.t0 = end;
-            self.steps = 0;
-            self.assess();
-        }
+        self.advance_until_fall(h, |_| false);
     }
 
-    fn step(&mut self, h: f64) {
-        let (u, memory) = self.input_and_memory();
+    /// [`Simulator::advance`], ending early, right after the internal step at which the run
+    /// falls, if it had not fallen before and `ends(reason)` says the fall ends the run. Returns
+    /// whether it ended early. The state is then exactly the one that whole internal steps from
+    /// the start of the interval up to the fall give (what `advance(dt)` repeated gives).
+    pub fn advance_until_fall(&mut self, h: f64, ends: impl Fn(FallReason) -> bool) -> bool {
+        self.model.with(Advance { sim: self, h, ends })
+    }
+
+    /// [`Simulator::advance_until_fall`] on the concrete model.
+    fn advance_with<M: BalanceModel>(
+        &mut self,
+        model: &M,
+        h: f64,
+        ends: impl Fn(FallReason) -> bool,
+    ) -> bool {
+        let end = self.time() + h;
+        let dt = self.params.dt;
+        // A communication step of one internal step is the common case; `split_interval` says
+        // the same for it, without its rounding.
+        let (whole, rest) = if h == dt {
+            (1, 0.0)
+        } else {
+            split_interval(h, dt)
+        };
+        let limits = self.limits;
+        let was_fallen = self.monitor.fallen();
+        let newly_ends = |m: &Monitor| match m.outcome {
+            Outcome::Fallen { reason, .. } => !was_fallen && ends(reason),
+            _ => false,
+        };
+        // The monitor's zero-input outputs of a state are the controller's too: computed once.
+        let mut free = model.outputs(&self.state, &Input::default());
+        for _ in 0..whole {
+            self.step_with(model, dt, &free);
+            self.steps += 1;
+            free = self.assess_with(model, &limits);
+            if newly_ends(&self.monitor) {
+                return true;
+            }
+        }
+        if rest > 0.0 {
+            self.step_with(model, rest, &free);
+            self.t0 = end;
+            self.steps = 0;
+            self.assess_with(model, &limits);
+        }
+        false
+    }
+
+    /// Takes internal steps while the outcome is [`Outcome::Running`], at most `max_steps`: what
+    /// `advance(dt)` repeated under that condition does, with the thresholds and the model's
+    /// dispatch settled once for the whole run. Returns the steps taken.
+    pub fn advance_while_running(&mut self, max_steps: u64) -> u64 {
+        self.model.with(WhileRunning {
+            sim: self,
+            max_steps,
+        })
+    }
+
+    fn step_with<M: BalanceModel>(&mut self, model: &M, h: f64, free: &Outputs) {
+        let (u, memory) = self.input_with(model, free);
         self.memory = memory;
         if matches!(self.control, Control::External) {
             let e = self.external;
@@ -322,25 +379,99 @@ impl Simulator {
         m.peak_torque = m.peak_torque.max(u.tau_w.abs());
         m.peak_zdd = m.peak_zdd.max(u.zdd.abs());
         self.applied = u;
-        self.state = rk4(&self.model, &self.state, &u, h);
+        self.state = rk4(model, &self.state, &u, h);
         // A run at rest decays towards zero; flushing far below any physical resolution keeps
-        // the state out of subnormal numbers, which cost 10-100x per operation.
-        self.state.apply(|v| {
+        // the state out of subnormal numbers, which cost 10-100x per operation. (Only the
+        // model's own states: the derivative leaves the rest of the vector at zero.)
+        for v in self.state.iter_mut().take(model.states().len()) {
             if v.abs() < FLUSH_BELOW {
                 *v = 0.0;
             }
-        });
+        }
     }
 
     /// Updates the monitor for the current state.
     fn assess(&mut self) {
-        let p = self.params;
+        let limits = self.limits;
+        self.model.with(Assess {
+            sim: self,
+            limits: &limits,
+        });
+    }
+
+    /// Updates the monitor for the current state on the concrete model; returns the state's
+    /// outputs at zero input, which the next step's controller needs.
+    fn assess_with<M: BalanceModel>(&mut self, model: &M, lim: &Limits) -> Outputs {
+        let p = &self.params;
         let t = self.time();
-        let o = self.model.outputs(&self.state, &self.applied);
-        let lipm = self.model.lipm();
-        let layout = self.model.layout();
+        let o = model.outputs(&self.state, &self.applied);
+        let free = model.outputs(&self.state, &Input::default());
+        let layout = model.layout();
         self.monitor.peak_theta = self.monitor.peak_theta.max(o.theta_w.abs());
-        let (set, hip_free) = match self.control {
+        let xi = balance::capture_point_of(model, &free, lim.hip_free);
+        let (lo, hi) = lim.holdable;
+        let dz = layout.height.map_or(0.0, |i| self.state[i]);
+
+        let fall = if !self.state.iter().all(|v| v.is_finite()) {
+            Some(FallReason::NotFinite)
+        } else if layout.flywheel.is_some() && o.theta_w.abs() > lim.theta {
+            Some(FallReason::FlywheelAngleLimit)
+        } else if dz < lim.height.0 || dz > lim.height.1 {
+            Some(FallReason::HeightRange)
+        } else if xi > lim.reach.1 || xi < lim.reach.0 {
+            Some(FallReason::CapturePointBeyondReach)
+        } else if (o.x - p.foot_centre()).abs() > lim.com_far {
+            Some(FallReason::ComFarOutsideFoot)
+        } else {
+            None
+        };
+        if let Some(reason) = fall {
+            self.monitor.at_rest = false;
+            if !self.monitor.fallen() {
+                self.monitor.outcome = Outcome::Fallen { time: t, reason };
+            }
+            return free;
+        }
+        let x_sys = o.x;
+        let tol = p.rest_tol;
+        let (foot_lo, foot_hi) = (p.cop_min(), p.cop_max());
+        let at_rest = o.xd.abs() <= tol
+            && (x_sys - o.cmp).abs() <= lim.rest_x
+            && (lo - 1e-12..=hi + 1e-12).contains(&xi)
+            && (foot_lo..=foot_hi).contains(&x_sys)
+            && (layout.flywheel.is_none() || o.theta_w_dot.abs() <= tol)
+            && (layout.height.is_none() || o.zd.abs() <= tol);
+        self.monitor.at_rest = at_rest && !self.monitor.fallen();
+        if self.monitor.at_rest && matches!(self.monitor.outcome, Outcome::Running) {
+            self.monitor.outcome = Outcome::Recovered { time: t };
+        }
+        free
+    }
+}
+
+/// The fall and rest thresholds of [`Simulator::assess_with`], fixed for a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Limits {
+    /// Whether the capture point is the hip-free one.
+    hip_free: bool,
+    /// The capture-point interval the strategies can hold.
+    holdable: (f64, f64),
+    /// The capture-point interval beyond which the run has fallen.
+    reach: (f64, f64),
+    /// The height-excursion range, with its tolerance.
+    height: (f64, f64),
+    /// The flywheel angle limit, with its tolerance.
+    theta: f64,
+    /// How far from the foot centre the COM may go.
+    com_far: f64,
+    /// The rest tolerance on `|x - CMP|`.
+    rest_x: f64,
+}
+
+impl Limits {
+    /// The thresholds of a run of `model` built from `p` under `control`.
+    pub(crate) fn of(model: &Model, p: &Params, control: Control) -> Limits {
+        let (set, hip_free) = match control {
             Control::Strategy(set) => (set, set.hip),
             Control::External => (
                 StrategySet {
@@ -351,66 +482,100 @@ impl Simulator {
                 true,
             ),
         };
-        let xi = balance::capture_point(&self.model, &self.state, hip_free);
-        let (lo, hi) = balance::holdable(&p, set);
-        let height_range = (p.z_min - p.zc, p.z_max - p.zc);
-        let dz = layout.height.map_or(0.0, |i| self.state[i]);
-
-        let reach = self.reach_margin(lipm.mass);
-        let fall = if !self.state.iter().all(|v| v.is_finite()) {
-            Some(FallReason::NotFinite)
-        } else if layout.flywheel.is_some() && o.theta_w.abs() > p.theta_max + 1e-7 {
-            Some(FallReason::FlywheelAngleLimit)
-        } else if dz < height_range.0 - 1e-9 || dz > height_range.1 + 1e-9 {
-            Some(FallReason::HeightRange)
-        } else if xi > hi + reach || xi < lo - reach {
-            Some(FallReason::CapturePointBeyondReach)
-        } else if (o.x - p.foot_centre()).abs() > 0.25 + 0.5 * p.foot_length {
-            Some(FallReason::ComFarOutsideFoot)
-        } else {
-            None
-        };
-        if let Some(reason) = fall {
-            self.monitor.at_rest = false;
-            if !self.monitor.fallen() {
-                self.monitor.outcome = Outcome::Fallen { time: t, reason };
-            }
-            return;
-        }
-        let x_sys = o.x;
-        let tol = p.rest_tol;
-        let (foot_lo, foot_hi) = (p.cop_min(), p.cop_max());
-        let at_rest = o.xd.abs() <= tol
-            && (x_sys - o.cmp).abs() <= tol / lipm.omega
-            && (lo - 1e-12..=hi + 1e-12).contains(&xi)
-            && (foot_lo..=foot_hi).contains(&x_sys)
-            && (layout.flywheel.is_none() || o.theta_w_dot.abs() <= tol)
-            && (layout.height.is_none() || o.zd.abs() <= tol);
-        self.monitor.at_rest = at_rest && !self.monitor.fallen();
-        if self.monitor.at_rest && matches!(self.monitor.outcome, Outcome::Running) {
-            self.monitor.outcome = Outcome::Recovered { time: t };
+        let (lo, hi) = balance::holdable(p, set);
+        let lipm = model.lipm();
+        let reach = reach_margin(model.kind(), p, control, lipm.mass);
+        Limits {
+            hip_free,
+            holdable: (lo, hi),
+            reach: (lo - reach, hi + reach),
+            height: (p.z_min - p.zc - 1e-9, p.z_max - p.zc + 1e-9),
+            theta: p.theta_max + 1e-7,
+            com_far: 0.25 + 0.5 * p.foot_length,
+            rest_x: p.rest_tol / lipm.omega,
         }
     }
+}
 
-    /// How far beyond the foot the capture point may be before no actuator can bring it back.
-    fn reach_margin(&self, mass: f64) -> f64 {
-        let p = &self.params;
-        let (hip, height) = match self.control {
-            Control::Strategy(s) => (s.hip, s.height),
-            Control::External => (true, true),
-        };
-        let caps = self.model.kind().capabilities();
-        let mut margin = 1e-9;
-        if hip && caps.flywheel {
-            margin += p.tau_max / (mass * p.g);
+/// How far beyond the foot the capture point may be before no actuator can bring it back.
+fn reach_margin(kind: ModelKind, p: &Params, control: Control, mass: f64) -> f64 {
+    let (hip, height) = match control {
+        Control::Strategy(s) => (s.hip, s.height),
+        Control::External => (true, true),
+    };
+    let caps = kind.capabilities();
+    let mut margin = 1e-9;
+    if hip && caps.flywheel {
+        margin += p.tau_max / (mass * p.g);
+    }
+    if height && caps.height {
+        margin += 0.01;
+    }
+    if !kind.info().linear {
+        margin += NONLINEAR_REACH_MARGIN;
+    }
+    margin
+}
+
+/// [`Simulator::input_and_memory`] as [`WithModel`] code.
+struct InputNow<'a>(&'a Simulator);
+
+impl WithModel for InputNow<'_> {
+    type Output = (Input, balance::Memory);
+    fn call<M: BalanceModel>(self, model: &M) -> Self::Output {
+        let free = model.outputs(&self.0.state, &Input::default());
+        self.0.input_with(model, &free)
+    }
+}
+
+/// [`Simulator::advance_until_fall`] as [`WithModel`] code.
+struct Advance<'a, E> {
+    sim: &'a mut Simulator,
+    h: f64,
+    ends: E,
+}
+
+impl<E: Fn(FallReason) -> bool> WithModel for Advance<'_, E> {
+    type Output = bool;
+    fn call<M: BalanceModel>(self, model: &M) -> bool {
+        self.sim.advance_with(model, self.h, self.ends)
+    }
+}
+
+/// [`Simulator::advance_while_running`] as [`WithModel`] code.
+struct WhileRunning<'a> {
+    sim: &'a mut Simulator,
+    max_steps: u64,
+}
+
+impl WithModel for WhileRunning<'_> {
+    type Output = u64;
+    fn call<M: BalanceModel>(self, model: &M) -> u64 {
+        let sim = self.sim;
+        let dt = sim.params.dt;
+        let limits = sim.limits;
+        let mut free = model.outputs(&sim.state, &Input::default());
+        let mut taken = 0;
+        while taken < self.max_steps && matches!(sim.monitor.outcome, Outcome::Running) {
+            sim.step_with(model, dt, &free);
+            sim.steps += 1;
+            free = sim.assess_with(model, &limits);
+            taken += 1;
         }
-        if height && caps.height {
-            margin += 0.01;
-        }
-        if !self.model.kind().info().linear {
-            margin += NONLINEAR_REACH_MARGIN;
-        }
-        margin
+        taken
+    }
+}
+
+/// [`Simulator::assess`] as [`WithModel`] code.
+struct Assess<'a> {
+    sim: &'a mut Simulator,
+    limits: &'a Limits,
+}
+
+impl WithModel for Assess<'_> {
+    type Output = Outputs;
+    fn call<M: BalanceModel>(self, model: &M) -> Outputs {
+        self.sim.assess_with(model, self.limits)
     }
 }
 
@@ -447,6 +612,11 @@ pub struct Sample {
 pub trait Observer {
     /// Called once per internal step, starting at the initial state.
     fn on_sample(&mut self, sample: &Sample);
+    /// Whether [`Observer::on_sample`] should be called at all: a sample costs an evaluation of
+    /// the controller and the outputs, which a run nobody watches skips.
+    fn wants_samples(&self) -> bool {
+        true
+    }
 }
 
 /// An observer that discards everything.
@@ -454,6 +624,9 @@ pub struct NoObserver;
 
 impl Observer for NoObserver {
     fn on_sample(&mut self, _: &Sample) {}
+    fn wants_samples(&self) -> bool {
+        false
+    }
 }
 
 /// The result of one study run.
@@ -483,15 +656,78 @@ pub fn run_case(
 ) -> Result<RunResult, SetupError> {
     let mut sim = Simulator::new(kind, *params, Control::Strategy(set), x0, xd0, 0.0)?;
     let max_steps = (params.horizon / params.dt).ceil() as u64;
-    for _ in 0..=max_steps {
-        observer.on_sample(&sim.sample());
-        if !matches!(sim.monitor.outcome, Outcome::Running) {
-            break;
+    if observer.wants_samples() {
+        for _ in 0..=max_steps {
+            observer.on_sample(&sim.sample());
+            if !matches!(sim.monitor.outcome, Outcome::Running) {
+                break;
+            }
+            sim.advance(params.dt);
         }
-        sim.advance(params.dt);
+    } else {
+        // The same steps, unwatched: no sample is made.
+        sim.advance_while_running(max_steps + 1);
     }
     Ok(RunResult {
         outcome: sim.monitor.outcome,
         monitor: sim.monitor,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Initial velocities that recover and that fall, for every model under its full strategy.
+    fn cases() -> Vec<Simulator> {
+        let p = Params::default();
+        let mut sims = Vec::new();
+        for kind in ModelKind::ALL {
+            let caps = kind.capabilities();
+            let set = StrategySet {
+                ankle: true,
+                hip: caps.flywheel,
+                height: caps.height,
+            };
+            for xd0 in [0.05, 0.3, 0.5, 0.8] {
+                let sim = Simulator::new(kind, p, Control::Strategy(set), 0.0, xd0, 0.0);
+                sims.push(sim.expect("default parameters"));
+            }
+        }
+        sims
+    }
+
+    #[test]
+    fn unwatched_runs_take_the_steps_one_step_advances_take() {
+        for start in cases() {
+            let (mut fast, mut slow) = (start, start);
+            let taken = fast.advance_while_running(3000);
+            let mut n = 0;
+            while n < 3000 && matches!(slow.monitor.outcome, Outcome::Running) {
+                slow.advance(slow.params.dt);
+                n += 1;
+            }
+            assert_eq!((taken, fast), (n, slow), "{}", start.model.kind());
+        }
+    }
+
+    #[test]
+    fn a_step_that_ends_at_a_fall_stops_where_whole_steps_reach_it() {
+        let mut falls = 0;
+        // (A run fallen from the start is not stepped: units end it before advancing.)
+        for start in cases().into_iter().filter(|s| !s.monitor.fallen()) {
+            let mut long = start;
+            let ended = long.advance_until_fall(2.0, |_| true);
+            let mut short = start;
+            while !short.monitor.fallen() && short.time() < start.time() + 2.0 - 1e-9 {
+                short.advance(short.params.dt);
+            }
+            if ended {
+                falls += 1;
+                assert!(short.monitor.fallen());
+            }
+            assert_eq!(long, short, "{}", start.model.kind());
+        }
+        assert!(falls >= 3, "{falls} of the runs fell during the step");
+    }
 }

@@ -19,6 +19,7 @@ mod error;
 mod model;
 mod model_wire;
 pub mod telemetry;
+mod variable_table;
 
 pub use error::UnitError;
 pub use model::{
@@ -26,6 +27,7 @@ pub use model::{
     ModelRow, ModelUnit, ModelValue, Observed, MODEL_ROWS,
 };
 pub use telemetry::{telemetry_variables, TelemetryField, TelemetrySettings};
+pub use variable_table::VariableTable;
 
 use crate::models::ModelKind;
 
@@ -177,11 +179,6 @@ pub fn vr_named<B>(vars: &[Variable<B>], t: VarType, name: &str) -> Option<u32> 
         .map(|v| v.vr)
 }
 
-/// The variable of type `t` with reference `vr` in a table.
-pub fn find_variable<B>(vars: &[Variable<B>], t: VarType, vr: u32) -> Option<&Variable<B>> {
-    vars.iter().find(|v| v.is(t, vr))
-}
-
 /// What the shared lookup needs to know of a row's binding.
 pub trait RowBinding: Copy {
     /// The `telemetry.*` setting the row stands for, if it is one: such rows are held by the FMU
@@ -192,11 +189,13 @@ pub trait RowBinding: Copy {
 /// The variable of type `t` with reference `vr` that the unit itself holds (every unit kind
 /// looks its rows up this way).
 pub fn lookup<B: RowBinding>(
-    vars: &[Variable<B>],
+    table: &VariableTable<B>,
     t: VarType,
     vr: u32,
 ) -> Result<&Variable<B>, UnitError> {
-    let var = find_variable(vars, t, vr).ok_or(UnitError::UnknownVr { kind: t.name(), vr })?;
+    let var = table
+        .find(t, vr)
+        .ok_or_else(|| UnitError::UnknownVr { kind: t.name(), vr })?;
     match var.binding.telemetry() {
         Some(f) => Err(UnitError::InstanceSetting(telemetry::telemetry_name(f))),
         None => Ok(var),
@@ -345,8 +344,8 @@ pub trait Unit: Snapshot + Clone + PartialEq + std::fmt::Debug + Send + 'static 
 
     /// Which unit this is.
     fn kind(&self) -> UnitKind;
-    /// The variable table.
-    fn variables(&self) -> &[Variable<Self::Binding>];
+    /// The variable table (the same one for every unit of a kind).
+    fn variables(&self) -> &VariableTable<Self::Binding>;
     /// Reads Real variables into `out` (same length as `vrs`; any order, duplicates allowed).
     fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), UnitError>;
     /// Reads an Integer variable.

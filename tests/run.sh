@@ -47,6 +47,8 @@ if [ "${IPM_SKIP_CHECKS:-0}" != "1" ]; then
   python3 scripts/module_cycles.py
   step "cargo clippy -D warnings"
   cargo clippy --workspace --all-targets --release -- -D warnings
+  step "cargo doc -D warnings (every public item documented, every link resolved)"
+  RUSTDOCFLAGS="-D warnings" cargo doc --workspace --release --no-deps --lib --quiet
 fi
 
 step "cargo test (release profile: shares the build the Python benches load)"

@@ -369,6 +369,21 @@ def report(res, quick):
     return "\n".join(L)
 
 
+# What follows this line in BENCHMARKS.md is measured by hand (profiles, memory, before/after
+# comparisons); a rerun keeps it.
+HAND_MARKER = "<!-- Measured by hand below: benches/run.sh keeps what follows this line. -->"
+
+
+def kept_by_hand(out):
+    """The hand-measured part of the file about to be rewritten, from HAND_MARKER on ("" if none)."""
+    try:
+        old = out.read_text()
+    except FileNotFoundError:
+        return ""
+    at = old.find(HAND_MARKER)
+    return "" if at < 0 else "\n" + old[at:]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -406,7 +421,7 @@ def main():
 
     text = report(res, args.quick)
     out = args.out or (args.build / "BENCHMARKS-quick.md" if args.quick else REPO / "BENCHMARKS.md")
-    out.write_text(text)
+    out.write_text(text + kept_by_hand(out))
     log(f"wrote {out}")
     if args.json:
         slim = json.loads(json.dumps(res, default=str))

@@ -67,8 +67,8 @@ impl AnyUnit {
     pub fn is_output(&self, t: VarType, vr: u32) -> bool {
         each!(self, u => u
             .variables()
-            .iter()
-            .any(|v| v.is(t, vr) && v.causality == Causality::Output))
+            .find(t, vr)
+            .is_some_and(|v| v.causality == Causality::Output))
     }
 
     /// The Real outputs in table order: value reference, name and unit (the telemetry columns).

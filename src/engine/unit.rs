@@ -19,7 +19,7 @@
 //! refreshes a copy for reads, so only the values an input has at the step count.
 //! `stop_on_fall` ends the run at a fall as for the model units.
 
-use std::sync::Arc;
+use std::sync::OnceLock;
 
 mod row;
 mod snapshot;
@@ -38,6 +38,7 @@ use super::plant::PlantState;
 use crate::params::{Params, PARAMS};
 use crate::unit::{
     check_settable, lookup, Causality, StepEnd, StepReport, Unit, UnitError, UnitKind, VarType,
+    VariableTable,
 };
 
 /// Inputs as set.
@@ -72,7 +73,16 @@ pub struct EngineUnit {
     pub last_edges: [bool; 2],
     /// The engine, once initialised.
     pub engine: Option<WalkingEngine>,
-    variables: Arc<[EngineVariable]>,
+    variables: &'static VariableTable<EngineBinding>,
+}
+
+/// What a unit holds while its own table is built from its start values.
+static NO_TABLE: VariableTable<EngineBinding> = VariableTable::empty();
+
+/// The engine's variable table, built on first use.
+fn table() -> &'static VariableTable<EngineBinding> {
+    static TABLE: OnceLock<VariableTable<EngineBinding>> = OnceLock::new();
+    TABLE.get_or_init(|| VariableTable::new(variables::variables_of(&EngineUnit::without_table())))
 }
 
 impl Default for EngineUnit {
@@ -88,9 +98,10 @@ pub const DEFAULT_VX: f64 = 0.1;
 impl EngineUnit {
     /// A unit with every start value of its table.
     pub fn new() -> Self {
-        let mut unit = Self::without_table();
-        unit.variables = variables::variables_of(&unit).into();
-        unit
+        Self {
+            variables: table(),
+            ..Self::without_table()
+        }
     }
 
     /// A unit holding the start values, with an empty variable table: what the table's start
@@ -116,17 +127,17 @@ impl EngineUnit {
             sent: [DEFAULT_VX, 0.0, config.t_ss, config.t_ds],
             last_edges: [false; 2],
             engine: None,
-            variables: Arc::from([]),
+            variables: &NO_TABLE,
         }
     }
 
     /// The variable table.
-    pub fn variables(&self) -> &[EngineVariable] {
-        &self.variables
+    pub fn variables(&self) -> &'static VariableTable<EngineBinding> {
+        self.variables
     }
 
-    fn find(&self, t: VarType, vr: u32) -> Result<&EngineVariable, UnitError> {
-        lookup(&self.variables, t, vr)
+    fn find(&self, t: VarType, vr: u32) -> Result<&'static EngineVariable, UnitError> {
+        lookup(self.variables, t, vr)
     }
 
     /// Builds the engine from the configuration and inputs at time `t0`.
@@ -443,8 +454,8 @@ impl Unit for EngineUnit {
     fn kind(&self) -> UnitKind {
         UnitKind::WalkingEngine
     }
-    fn variables(&self) -> &[EngineVariable] {
-        &self.variables
+    fn variables(&self) -> &VariableTable<EngineBinding> {
+        self.variables
     }
     fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), UnitError> {
         EngineUnit::get_reals(self, vrs, out)
@@ -486,10 +497,6 @@ impl Unit for EngineUnit {
         EngineUnit::do_step(self, h)
     }
     fn reset(&mut self) {
-        let variables = Arc::clone(&self.variables);
-        *self = Self {
-            variables,
-            ..Self::new()
-        };
+        *self = Self::new();
     }
 }

@@ -7,7 +7,7 @@
 //!
 //! A model file holds the equations ([`BalanceModel`]) and the model's descriptor
 //! ([`RegisteredModel::INFO`]: names, summary, actuators, stable tag, how theory applies). The
-//! [`registry!`] list below turns the files into [`ModelKind`] (which model) and [`Model`] (a model
+//! `registry!` list below turns the files into [`ModelKind`] (which model) and [`Model`] (a model
 //! with its parameters, statically dispatched); everything else that depends on the set of models
 //! (parsing, CLI defaults, error texts, FMU descriptions, the study's theory, telemetry signals,
 //! snapshot tags) reads the descriptors. Adding a model: `docs/adding-a-model.md`.
@@ -85,6 +85,16 @@ macro_rules! registry {
             pub fn kind(&self) -> ModelKind {
                 match self {
                     $( $(#[$attr])* Model::$variant(_) => ModelKind::$variant, )*
+                }
+            }
+
+            /// Runs `f` on (a copy of) the concrete model inside: one dispatch for the whole of
+            /// `f`, whose model calls the compiler then sees and inlines. By value, so `f` may
+            /// hold the simulator the model came from mutably.
+            #[inline]
+            pub fn with<F: WithModel>(self, f: F) -> F::Output {
+                match self {
+                    $( $(#[$attr])* Model::$variant(m) => f.call(&m), )*
                 }
             }
         }
@@ -177,6 +187,16 @@ impl FromStr for ModelKind {
             .find(|k| k.name() == lower)
             .ok_or_else(|| UnknownModel(s.to_string()))
     }
+}
+
+/// Code generic over the concrete model, run by [`Model::with`]: the run loop's inner loop is
+/// one, so its RK4 stages, controller and monitor call the model's equations directly rather
+/// than through the [`Model`] enum at every evaluation.
+pub trait WithModel {
+    /// What the code returns.
+    type Output;
+    /// Runs on `model`.
+    fn call<M: BalanceModel>(self, model: &M) -> Self::Output;
 }
 
 impl BalanceModel for Model {

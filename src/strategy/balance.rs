@@ -21,19 +21,26 @@
 //! Every output is saturated: `|tau_w| <= tau_max`, `|zdd| <= zdd_max`, CoP in the foot.
 
 use super::StrategySet;
-use crate::model::{BalanceModel, Input, State};
-use crate::models::Model;
+use crate::model::{BalanceModel, Input, Outputs, State};
 use crate::params::Params;
 
 /// Capture point in m: with the hip free (flywheel torque an input) the model's own, with the hip
 /// locked the rigid-body one, `x + xdot/omega_locked`.
-pub fn capture_point(model: &Model, s: &State, hip_free: bool) -> f64 {
-    let o = model.outputs(s, &Input::default());
+pub fn capture_point<M: BalanceModel + ?Sized>(model: &M, s: &State, hip_free: bool) -> f64 {
+    capture_point_of(model, &model.outputs(s, &Input::default()), hip_free)
+}
+
+/// [`capture_point`] from the state's outputs at zero input (`free`), for callers that have
+/// them already.
+pub fn capture_point_of<M: BalanceModel + ?Sized>(
+    model: &M,
+    free: &Outputs,
+    hip_free: bool,
+) -> f64 {
     if hip_free {
-        return o.cp;
+        return free.cp;
     }
-    let l = model.lipm();
-    o.x + o.xd / l.omega_locked
+    free.x + free.xd / model.lipm().omega_locked
 }
 
 /// The capture-point interval a set can hold indefinitely: the foot with the ankle, otherwise
@@ -54,12 +61,14 @@ pub struct Memory {
 }
 
 /// Inputs from the strategy set for the state `s` (push force zero; the caller adds it), and the
-/// controller memory to keep if this input is applied.
-pub fn control(
-    model: &Model,
+/// controller memory to keep if this input is applied. `free` is the outputs of `s` at zero
+/// input, `model.outputs(s, &Input::default())`: the run loop has them from its monitor.
+pub fn control<M: BalanceModel + ?Sized>(
+    model: &M,
     p: &Params,
     set: StrategySet,
     s: &State,
+    free: &Outputs,
     memory: Memory,
 ) -> (Input, Memory) {
     let mut memory = memory;
@@ -68,8 +77,8 @@ pub fn control(
     let (p_min, p_max) = holdable(p, set);
     let centre = 0.5 * (p_min + p_max);
     let mg = lipm.mass * p.g;
-    let o = model.outputs(s, &Input::default());
-    let xi = capture_point(model, s, set.hip);
+    let o = free;
+    let xi = capture_point_of(model, free, set.hip);
     let c_star = xi + p.k_dcm * (xi - centre);
     let emergency = xi > p_max || xi < p_min;
     let cop_guess = c_star.clamp(p_min, p_max);
@@ -167,7 +176,13 @@ impl BangProfile {
 
 /// Torque of a stiff hip servo that keeps the flywheel at zero relative to the body when the hip
 /// strategy is off (a structural joint, not a strategy: not limited to `tau_max`).
-fn hip_lock_torque(model: &Model, s: &State, u: &Input, fi: usize, dt: f64) -> f64 {
+fn hip_lock_torque<M: BalanceModel + ?Sized>(
+    model: &M,
+    s: &State,
+    u: &Input,
+    fi: usize,
+    dt: f64,
+) -> f64 {
     let (a0, b) = flywheel_accel(model, s, u, fi);
     if b <= 0.0 {
         return 0.0;
@@ -178,7 +193,12 @@ fn hip_lock_torque(model: &Model, s: &State, u: &Input, fi: usize, dt: f64) -> f
 }
 
 /// Rate-index acceleration of the flywheel as an affine function of the torque: `(a0, b)`.
-fn flywheel_accel(model: &Model, s: &State, u: &Input, fi: usize) -> (f64, f64) {
+fn flywheel_accel<M: BalanceModel + ?Sized>(
+    model: &M,
+    s: &State,
+    u: &Input,
+    fi: usize,
+) -> (f64, f64) {
     let a0 = model.derivative(s, &Input { tau_w: 0.0, ..*u })[fi + 1];
     let a1 = model.derivative(s, &Input { tau_w: 1.0, ..*u })[fi + 1];
     (a0, a1 - a0)
@@ -204,8 +224,8 @@ impl Limited {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn flywheel_torque(
-    model: &Model,
+fn flywheel_torque<M: BalanceModel + ?Sized>(
+    model: &M,
     p: &Params,
     s: &State,
     u: &Input,

@@ -7,7 +7,7 @@
 //! the anchor re-expresses the state about the new pivot with the COM position and velocity
 //! kept (exact for the linear models), which lets a walking engine move the stance foot.
 
-use std::sync::Arc;
+use std::sync::OnceLock;
 
 mod row;
 mod table;
@@ -15,7 +15,7 @@ mod table;
 use super::telemetry::TelemetryField;
 use super::{
     check_settable, lookup, Causality, RowBinding, StepEnd, StepReport, Unit, UnitError, UnitKind,
-    VarType, Variable,
+    VarType, Variable, VariableTable,
 };
 use crate::model::{BalanceModel, Input, State, StateVar};
 use crate::models::ModelKind;
@@ -53,8 +53,9 @@ pub fn default_xd0(kind: ModelKind) -> f64 {
 
 /// A balance-model unit: configuration plus, after initialisation, the running simulator.
 ///
-/// The variable table is shared (`Arc`), so cloning a unit, or `clone_from` into an existing one
-/// as FMU state snapshots do, copies only the configuration and the simulator.
+/// The variable table is one per model kind and process, so cloning a unit, or `clone_from`
+/// into an existing one as FMU state snapshots do, copies only the configuration and the
+/// simulator.
 #[derive(Debug, PartialEq)]
 pub struct ModelUnit {
     /// Which model.
@@ -80,7 +81,18 @@ pub struct ModelUnit {
     /// move made, so a step depends on the last anchor set before it only, however many were
     /// set at that communication point (re-expressing twice rounds differently).
     pub moved_from: Option<(f64, State)>,
-    variables: Arc<[Variable]>,
+    variables: &'static VariableTable<Binding>,
+}
+
+/// What a unit holds while its own table is built from its start values.
+static NO_TABLE: VariableTable<Binding> = VariableTable::empty();
+
+/// The variable table of `kind`'s units, built on first use.
+fn table_of(kind: ModelKind) -> &'static VariableTable<Binding> {
+    static TABLES: [OnceLock<VariableTable<Binding>>; ModelKind::COUNT] =
+        [const { OnceLock::new() }; ModelKind::COUNT];
+    TABLES[kind as usize]
+        .get_or_init(|| VariableTable::new(variables_of(&ModelUnit::without_table(kind))))
 }
 
 impl Clone for ModelUnit {
@@ -96,7 +108,7 @@ impl Clone for ModelUnit {
             anchor: self.anchor,
             sim: self.sim,
             moved_from: self.moved_from,
-            variables: Arc::clone(&self.variables),
+            variables: self.variables,
         }
     }
 
@@ -112,9 +124,7 @@ impl Clone for ModelUnit {
         self.anchor = source.anchor;
         self.sim = source.sim;
         self.moved_from = source.moved_from;
-        if !Arc::ptr_eq(&self.variables, &source.variables) {
-            self.variables = Arc::clone(&source.variables);
-        }
+        self.variables = source.variables;
     }
 }
 
@@ -134,9 +144,10 @@ pub fn parse_control(kind: ModelKind, text: &str) -> Result<Control, UnitError> 
 impl ModelUnit {
     /// A unit with every start value of its table.
     pub fn new(kind: ModelKind) -> Self {
-        let mut unit = Self::without_table(kind);
-        unit.variables = variables_of(&unit).into();
-        unit
+        Self {
+            variables: table_of(kind),
+            ..Self::without_table(kind)
+        }
     }
 
     /// A unit holding the start values, with an empty variable table: what the table's start
@@ -153,7 +164,7 @@ impl ModelUnit {
             anchor: 0.0,
             sim: None,
             moved_from: None,
-            variables: Arc::from([]),
+            variables: &NO_TABLE,
         }
     }
 
@@ -165,12 +176,12 @@ impl ModelUnit {
     }
 
     /// The unit's variable table.
-    pub fn variables(&self) -> &[Variable] {
-        &self.variables
+    pub fn variables(&self) -> &'static VariableTable<Binding> {
+        self.variables
     }
 
-    fn find(&self, t: VarType, vr: u32) -> Result<&Variable, UnitError> {
-        lookup(&self.variables, t, vr)
+    fn find(&self, t: VarType, vr: u32) -> Result<&'static Variable, UnitError> {
+        lookup(self.variables, t, vr)
     }
 
     /// The simulator's input: the CoP relative to the anchor.
@@ -193,7 +204,8 @@ impl ModelUnit {
 
     /// Reads a Real variable.
     pub fn get_real(&self, vr: u32) -> Result<f64, UnitError> {
-        self.get_real_cached(vr, &mut None)
+        let var = self.find(VarType::Real, vr)?;
+        Ok(self.real_value(var.binding, &mut None))
     }
 
     /// Reads several Real variables into `out` (same length as `vrs`, any order, duplicates
@@ -202,7 +214,8 @@ impl ModelUnit {
     pub fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), UnitError> {
         let mut cache = None;
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            *slot = self.get_real_cached(*vr, &mut cache)?;
+            let var = self.find(VarType::Real, *vr)?;
+            *slot = self.real_value(var.binding, &mut cache);
         }
         Ok(())
     }
@@ -226,9 +239,11 @@ impl ModelUnit {
         o
     }
 
-    fn get_real_cached(&self, vr: u32, cache: &mut Option<Observed>) -> Result<f64, UnitError> {
-        let var = self.find(VarType::Real, vr)?;
-        Ok(match var.binding {
+    /// The value of the Real row bound to `binding`; outputs come from `cache`, filled on first
+    /// use. Infallible once the row is found, so a batch read returns no `Result` per value.
+    #[inline]
+    fn real_value(&self, binding: Binding, cache: &mut Option<Observed>) -> f64 {
+        match binding {
             Binding::Param(i) => PARAMS[i].get(&self.params),
             Binding::Row(r) => match MODEL_ROWS[r].value {
                 ModelValue::Real { get, .. } => get(self),
@@ -237,7 +252,7 @@ impl ModelUnit {
             },
             Binding::State(i) => self.sim.as_ref().map_or(0.0, |s| s.state[i]),
             Binding::Telemetry(_) => 0.0,
-        })
+        }
     }
 
     /// Reads a Boolean variable.
@@ -372,9 +387,8 @@ impl ModelUnit {
     }
 
     /// Advances the simulator by `h` s. A fall with `stop_on_fall`, or a state that is no longer
-    /// finite, ends the run at the instant of the fall: the simulator is replayed whole steps up
-    /// to it (bit-identical to the run that detected it), so outputs and time are the fall's.
-    /// Allocation-free.
+    /// finite, ends the run at the instant of the fall: the simulator stops right after the
+    /// internal step that detected it, so outputs and time are the fall's. Allocation-free.
     pub fn do_step(&mut self, h: f64) -> Result<StepReport, UnitError> {
         let stop_on_fall = self.stop_on_fall;
         let Some(sim) = self.sim.as_mut() else {
@@ -397,13 +411,16 @@ impl ModelUnit {
                 });
             }
         }
-        let before = *sim;
-        sim.advance(h);
-        let fell = match (before.monitor.fallen(), sim.monitor.outcome) {
-            (false, Outcome::Fallen { time, reason }) => Some((time, reason)),
+        // What the report compares with: the monitor and clock before the step (not a copy of
+        // the whole simulator, which a step that ends at a fall no longer needs: it stops there).
+        let (before, start) = (sim.monitor.outcome, sim.time());
+        let ended = sim.advance_until_fall(h, ends_run);
+        let fell = match (before, sim.monitor.outcome) {
+            (Outcome::Fallen { .. }, _) => None,
+            (_, Outcome::Fallen { time, reason }) => Some((time, reason)),
             _ => None,
         };
-        let recovered = match (before.monitor.outcome, sim.monitor.outcome) {
+        let recovered = match (before, sim.monitor.outcome) {
             (Outcome::Recovered { .. }, _) => None,
             (_, Outcome::Recovered { time }) => Some(time),
             _ => None,
@@ -414,16 +431,10 @@ impl ModelUnit {
             recovered,
         };
         if let Some((fall_time, reason)) = fell.filter(|(_, r)| ends_run(*r)) {
-            if fall_time < sim.time() {
-                let dt = before.params.dt;
-                let n = ((fall_time - before.time()) / dt).round().max(0.0) as u64;
-                *sim = before;
-                for _ in 0..n {
-                    sim.advance(dt);
-                }
-            }
+            // `ended` unless the fall came at the interval's end, its last (partial) step.
+            debug_assert!(ended || fall_time == sim.time());
             report.end = StepEnd::Ended {
-                elapsed: sim.time() - before.time(),
+                elapsed: sim.time() - start,
                 fall_time,
                 reason: reason.as_str(),
                 earlier: false,
@@ -439,8 +450,8 @@ impl Unit for ModelUnit {
     fn kind(&self) -> UnitKind {
         UnitKind::Model(self.kind)
     }
-    fn variables(&self) -> &[Variable] {
-        &self.variables
+    fn variables(&self) -> &VariableTable<Binding> {
+        self.variables
     }
     fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), UnitError> {
         ModelUnit::get_reals(self, vrs, out)

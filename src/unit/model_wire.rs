@@ -9,7 +9,7 @@ use super::{vr_named, VarType};
 use crate::codec::{CodecError, Reader, Writer};
 use crate::model::{Input, MAX_STATES};
 use crate::models::{Model, ModelKind};
-use crate::run::{Control, FallReason, Monitor, Outcome, Simulator};
+use crate::run::{Control, FallReason, Limits, Monitor, Outcome, Simulator};
 use crate::strategy::{balance, StrategySet};
 
 /// Inputs set through the variable table are finite; a state holding others was not made here.
@@ -44,6 +44,7 @@ fn encode_simulator(w: &mut Writer, sim: &Simulator) {
         applied,
         memory,
         monitor,
+        limits: _,
     } = sim;
     w.put(params);
     match control {
@@ -171,6 +172,7 @@ fn decode_simulator(r: &mut Reader<'_>, kind: ModelKind) -> Result<Simulator, Co
     ];
     let clamped_inputs = r.u64("clamped inputs")?;
     Ok(Simulator {
+        limits: Limits::of(&model, &params, control),
         model,
         params,
         control,

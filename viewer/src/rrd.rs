@@ -9,7 +9,7 @@
 //! static TextDocument with the parameters as JSON; and, where the unit has `com.x` and
 //! `com.z`, `/world/<run>/<unit>/leg` (line strip ankle -> COM), `/world/<run>/<unit>/com`
 //! (point) and `/world/<run>/<unit>/ground` (CoP and capture point on the ground, z = 0),
-//! thinned to one pose per 10 ms of simulation time ([`ipm::telemetry::pendulum`]). Frame: x forward,
+//! thinned to one pose per 10 ms of simulation time ([`ipm::telemetry::scene`]). Frame: x forward,
 //! z up, y = 0 (sagittal).
 //!
 //! The file (or viewer) also gets the layout of [`crate::blueprint`], a tab per unit, sent

@@ -291,7 +291,7 @@ impl ModelRow {
     }
 
     /// The value of this row's telemetry signal in `o`, if the row is streamed: every output
-    /// (Booleans as 0 or 1) and the held Reals marked [`ModelRow::streamed`].
+    /// (Booleans as 0 or 1) and the held Reals marked `streamed` (see [`ModelRow`]).
     pub fn signal(&self, o: &Observed) -> Option<f64> {
         match self.value {
             ModelValue::Output(get) => Some(get(o)),
