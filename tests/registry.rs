@@ -154,7 +154,7 @@ fn every_exact_band_holds_at_every_grid_point_of_the_study() {
 #[cfg(feature = "telemetry-publish")]
 #[test]
 fn every_model_streams_every_output_of_its_table() {
-    use ipm::telemetry::signals::{model_signals, sample_slot, SAMPLE_SLOTS};
+    use ipm::telemetry::signals::{model_signals, SignalReader};
     for kind in ModelKind::ALL {
         let signals = model_signals(kind);
         let outputs: Vec<String> = model_variables(kind)
@@ -169,9 +169,8 @@ fn every_model_streams_every_output_of_its_table() {
             );
         }
         for s in &signals {
-            assert_ne!(
-                sample_slot(&s.name),
-                SAMPLE_SLOTS - 1,
+            assert!(
+                SignalReader::named(&s.name).streams(),
                 "{kind}: signal {} has a value in every sample",
                 s.name
             );

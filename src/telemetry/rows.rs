@@ -12,7 +12,7 @@ use serde_json::Value;
 use crate::run::Sample;
 
 use super::format::{Event, EventKind, RunParams, Signal, StateBatch};
-use super::signals::{sample_slot, sample_values, EventDetector};
+use super::signals::{sample_values, EventDetector, SignalReader};
 
 /// Where a [`UnitStream`] hands its batches and events, in stream order.
 pub trait Destination {
@@ -135,8 +135,8 @@ pub struct RowBuffer {
     run: String,
     unit: String,
     signals: Vec<Signal>,
-    /// Slot in [`sample_values`] of each signal.
-    slots: Vec<usize>,
+    /// How each signal is read from a run-loop sample.
+    readers: Vec<SignalReader>,
     capacity: usize,
     seq: u64,
     /// Row-major: time, then the signals, per sample.
@@ -184,15 +184,18 @@ impl RowBuffer {
     /// A buffer for `signals`, sending a batch every `capacity` samples (at least 1).
     pub fn new(run: &str, unit: &str, signals: Vec<Signal>, capacity: usize) -> Self {
         let capacity = capacity.max(1);
-        // Any signal a run-loop sample carries gets its slot, looked up by name, so
+        // Any signal a run-loop sample carries gets its reader, looked up by name once, so
         // `push_sample` works for every signal list built from the variable tables.
-        let slots = signals.iter().map(|s| sample_slot(&s.name)).collect();
+        let readers = signals
+            .iter()
+            .map(|s| SignalReader::named(&s.name))
+            .collect();
         let width = signals.len() + 1;
         Self {
             run: run.to_string(),
             unit: unit.to_string(),
             signals,
-            slots,
+            readers,
             capacity,
             seq: 0,
             rows: Vec::with_capacity(capacity * width),
@@ -230,9 +233,8 @@ impl RowBuffer {
 
     /// Adds a run-loop sample; signals a sample does not carry get NaN.
     pub fn push_sample(&mut self, s: &Sample) {
-        let all = sample_values(s);
         self.rows.push(s.time);
-        self.rows.extend(self.slots.iter().map(|&i| all[i]));
+        self.rows.extend(sample_values(s, &self.readers));
     }
 
     /// The buffered rows (`None` if empty); the buffer starts over.

@@ -4,52 +4,46 @@
 
 use crate::models::ModelKind;
 use crate::run::Sample;
-use crate::unit::{model_variables, Binding, Observed, MODEL_ROWS};
+use crate::unit::{model_variables, Binding, ModelRow, Observed, MODEL_ROWS};
 
 use super::format::{EventKind, Signal};
 
-/// Every streamed row of [`MODEL_ROWS`] (see [`crate::unit::ModelRow::signal`]) has a slot, in
-/// table order; the last slot is NaN (for signals a sample does not carry).
-pub const SAMPLE_SLOTS: usize = {
-    let mut n = 1;
-    let mut i = 0;
-    while i < MODEL_ROWS.len() {
-        if MODEL_ROWS[i].is_signal() {
-            n += 1;
-        }
-        i += 1;
-    }
-    n
-};
+/// Reads one signal of a run-loop sample: the streamed row of [`MODEL_ROWS`] named so, read
+/// by its own accessor (the one the FMU reads outputs with), or NaN for a name no row streams.
+/// Built once per signal list, so a sample costs one accessor call per signal it streams.
+#[derive(Debug, Clone, Copy)]
+pub struct SignalReader(Option<&'static ModelRow>);
 
-/// Every value a run-loop sample carries, one per slot, each read by its row's own accessor
-/// (the one the FMU reads outputs with): the publisher copies the ones its signals name by
-/// [`sample_slot`]. No allocation, a handful of calls per sample.
-pub fn sample_values(s: &Sample) -> [f64; SAMPLE_SLOTS] {
-    let o = Observed::of_sample(s);
-    let mut all = [f64::NAN; SAMPLE_SLOTS];
-    for (slot, value) in all
-        .iter_mut()
-        .zip(MODEL_ROWS.iter().filter_map(|row| row.signal(&o)))
-    {
-        *slot = value;
+impl SignalReader {
+    /// The reader of the signal `name` (see [`crate::unit::ModelRow::signal`]).
+    pub fn named(name: &str) -> Self {
+        SignalReader(MODEL_ROWS.iter().find(|r| r.is_signal() && r.name == name))
     }
-    all
+
+    /// Whether a row streams the signal (else every value read is NaN).
+    pub fn streams(&self) -> bool {
+        self.0.is_some()
+    }
+
+    /// The signal's value in the observation `o` of a sample.
+    #[inline]
+    pub fn read(&self, o: &Observed) -> f64 {
+        self.0.and_then(|row| row.signal(o)).unwrap_or(f64::NAN)
+    }
 }
 
-/// Slot in [`sample_values`] of a signal name of a model's variable table (the NaN slot for
-/// any other name).
-pub fn sample_slot(name: &str) -> usize {
-    MODEL_ROWS
-        .iter()
-        .filter(|row| row.is_signal())
-        .position(|row| row.name == name)
-        .unwrap_or(SAMPLE_SLOTS - 1)
+/// The value of each signal of `readers` in the sample `s`, in their order.
+pub fn sample_values<'a>(
+    s: &Sample,
+    readers: &'a [SignalReader],
+) -> impl Iterator<Item = f64> + 'a {
+    let o = Observed::of_sample(s);
+    readers.iter().map(move |r| r.read(&o))
 }
 
 /// The signals a model's unit streams: every streamed row of its variable table (`com.x`, ...,
 /// `applied.*`, `recovered`, `fallen`, the push force `input.push`); their values come from
-/// [`sample_values`] by [`sample_slot`]. State variables are left out: the outputs already
+/// [`sample_values`] by their [`SignalReader`]s. State variables are left out: the outputs already
 /// carry the physics, and a sample has no raw state.
 pub fn model_signals(kind: ModelKind) -> Vec<Signal> {
     model_variables(kind)
@@ -208,11 +202,16 @@ mod tests {
         want.sort_unstable();
         have.sort_unstable();
         assert_eq!(have, want, "ELIPPFM streams every output and the push");
-        let all = sample_values(&s);
-        for (name, value) in expected {
-            assert_eq!(all[sample_slot(name)], value, "{name}");
+        let readers: Vec<SignalReader> = expected
+            .iter()
+            .map(|(name, _)| SignalReader::named(name))
+            .chain([SignalReader::named("no.such")])
+            .collect();
+        let all: Vec<f64> = sample_values(&s, &readers).collect();
+        for ((name, value), got) in expected.iter().zip(&all) {
+            assert_eq!(*got, *value, "{name}");
         }
-        assert!(all[sample_slot("no.such")].is_nan());
+        assert!(all[expected.len()].is_nan());
     }
 
     #[test]
