@@ -114,6 +114,10 @@ fn end_to_end(n: u64, rrd: bool) -> (f64, u64) {
         p.push(t, &table[i as usize % TABLE_ROWS]);
     }
     let stats = p.close();
+    // The publisher closes once the recorder has confirmed every sample written; the recorder
+    // then keeps answering receipts for a while (its RECEIVED_LINGER, 0.3 s) and finishes its
+    // files, which is not throughput: the clock stops here.
+    let elapsed = start.elapsed();
     let recorded = match h.join() {
         Ok(Ok((s, files))) => {
             let bytes: u64 = files
@@ -130,8 +134,9 @@ fn end_to_end(n: u64, rrd: bool) -> (f64, u64) {
         }
     };
     eprintln!("  publisher: {stats:?}");
+    let confirmed = stats.samples_confirmed.unwrap_or(0).min(recorded);
     (
-        recorded as f64 / start.elapsed().as_secs_f64(),
+        confirmed as f64 / elapsed.as_secs_f64(),
         stats.samples_dropped,
     )
 }
