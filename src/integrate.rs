@@ -22,6 +22,11 @@ pub fn split_interval(h: f64, dt: f64) -> (u64, f64) {
     if h.is_nan() || dt.is_nan() || h <= 0.0 || dt <= 0.0 {
         return (0, 0.0);
     }
+    if h == dt {
+        // The common communication step of one internal step, without the rounding below
+        // (which says the same).
+        return (1, 0.0);
+    }
     let k = h / dt;
     let nearest = k.round();
     if (k - nearest).abs() <= 1e-9 * nearest.max(1.0) {

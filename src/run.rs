@@ -321,15 +321,7 @@ impl Simulator {
         ends: impl Fn(FallReason) -> bool,
     ) -> bool {
         let end = self.time() + h;
-        let dt = self.params.dt;
-        // A communication step of one internal step is the common case; `split_interval` says
-        // the same for it, without its rounding.
-        let (whole, rest) = if h == dt {
-            (1, 0.0)
-        } else {
-            split_interval(h, dt)
-        };
-        let limits = self.limits;
+        let (whole, rest) = split_interval(h, self.params.dt);
         let was_fallen = self.monitor.fallen();
         let newly_ends = |m: &Monitor| match m.outcome {
             Outcome::Fallen { reason, .. } => !was_fallen && ends(reason),
@@ -338,9 +330,7 @@ impl Simulator {
         // The monitor's zero-input outputs of a state are the controller's too: computed once.
         let mut free = model.outputs(&self.state, &Input::default());
         for _ in 0..whole {
-            self.step_with(model, dt, &free);
-            self.steps += 1;
-            free = self.assess_with(model, &limits);
+            free = self.whole_step(model, &free);
             if newly_ends(&self.monitor) {
                 return true;
             }
@@ -349,9 +339,17 @@ impl Simulator {
             self.step_with(model, rest, &free);
             self.t0 = end;
             self.steps = 0;
-            self.assess_with(model, &limits);
+            self.assess_with(model);
         }
         false
+    }
+
+    /// One internal step of `dt` and the monitor after it; returns the new state's zero-input
+    /// outputs, given the current state's (`free`).
+    fn whole_step<M: BalanceModel>(&mut self, model: &M, free: &Outputs) -> Outputs {
+        self.step_with(model, self.params.dt, free);
+        self.steps += 1;
+        self.assess_with(model)
     }
 
     /// Takes internal steps while the outcome is [`Outcome::Running`], at most `max_steps`: what
@@ -392,17 +390,13 @@ impl Simulator {
 
     /// Updates the monitor for the current state.
     fn assess(&mut self) {
-        let limits = self.limits;
-        self.model.with(Assess {
-            sim: self,
-            limits: &limits,
-        });
+        self.model.with(Assess(self));
     }
 
     /// Updates the monitor for the current state on the concrete model; returns the state's
     /// outputs at zero input, which the next step's controller needs.
-    fn assess_with<M: BalanceModel>(&mut self, model: &M, lim: &Limits) -> Outputs {
-        let p = &self.params;
+    fn assess_with<M: BalanceModel>(&mut self, model: &M) -> Outputs {
+        let (p, lim) = (&self.params, &self.limits);
         let t = self.time();
         let o = model.outputs(&self.state, &self.applied);
         let free = model.outputs(&self.state, &Input::default());
@@ -552,14 +546,10 @@ impl WithModel for WhileRunning<'_> {
     type Output = u64;
     fn call<M: BalanceModel>(self, model: &M) -> u64 {
         let sim = self.sim;
-        let dt = sim.params.dt;
-        let limits = sim.limits;
         let mut free = model.outputs(&sim.state, &Input::default());
         let mut taken = 0;
         while taken < self.max_steps && matches!(sim.monitor.outcome, Outcome::Running) {
-            sim.step_with(model, dt, &free);
-            sim.steps += 1;
-            free = sim.assess_with(model, &limits);
+            free = sim.whole_step(model, &free);
             taken += 1;
         }
         taken
@@ -567,15 +557,12 @@ impl WithModel for WhileRunning<'_> {
 }
 
 /// [`Simulator::assess`] as [`WithModel`] code.
-struct Assess<'a> {
-    sim: &'a mut Simulator,
-    limits: &'a Limits,
-}
+struct Assess<'a>(&'a mut Simulator);
 
 impl WithModel for Assess<'_> {
     type Output = Outputs;
     fn call<M: BalanceModel>(self, model: &M) -> Outputs {
-        self.sim.assess_with(model, self.limits)
+        self.0.assess_with(model)
     }
 }
 

@@ -23,9 +23,7 @@ use std::ffi::{c_char, CString};
 use std::path::PathBuf;
 
 use ipm::telemetry::{EventKind, PublisherStats};
-use ipm::unit::telemetry::{
-    telemetry_field, telemetry_name, TelemetryField, TelemetrySettings, TELEMETRY_VR,
-};
+use ipm::unit::telemetry::{telemetry_field, telemetry_name, TelemetryField, TelemetrySettings};
 use ipm::unit::{StepEnd, UnitKind, VarType};
 
 use crate::any_unit::AnyUnit;
@@ -467,9 +465,10 @@ impl Instance {
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> CallOutcome {
         let scratch = self.prepare_outputs(VarType::Real, vrs)?;
         let unit = self.reader(scratch);
-        // Every `telemetry.*` reference is at or above TELEMETRY_VR: one comparison per
-        // reference tells that none is, the common case (a master reading outputs).
-        if vrs.iter().all(|vr| *vr < TELEMETRY_VR) {
+        if !vrs
+            .iter()
+            .any(|vr| telemetry_field(VarType::Real, *vr).is_some())
+        {
             unit.get_reals(vrs, out)?;
             return Ok(Status::Ok);
         }

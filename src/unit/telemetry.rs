@@ -202,6 +202,7 @@ pub fn telemetry_variables<B>(bind: impl Fn(TelemetryField) -> B) -> Vec<Variabl
 }
 
 /// The telemetry parameter of type `t` with reference `vr`, if it is one.
+#[inline]
 pub fn telemetry_field(t: VarType, vr: u32) -> Option<TelemetryField> {
     if vr < TELEMETRY_VR {
         return None;
