@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="WalkingEngine" guid="{b624464d-c88b-8fed-8ff1-34abd4ce9b65}" description="Hierarchical walking engine: state machine, footstep planner, Eq. 3 ZMP reference, preview control, swing feet, IK, ankle/hip/step push recovery; simulates one of the six balance models per axis or drives an external plant (plant.* in, cmd.* out)" version="0.1.0" license="MIT OR Apache-2.0" generationTool="ipm 0.1.0" generationDateAndTime="2026-12-13T00:00:00Z" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="WalkingEngine" guid="{d9478415-b875-8a85-b3ad-8a9502090872}" description="Hierarchical walking engine: state machine, footstep planner, Eq. 3 ZMP reference, preview control, swing feet, IK, ankle/hip/step push recovery; simulates one of the six balance models per axis or drives an external plant (plant.* in, cmd.* out)" version="0.1.0" license="MIT OR Apache-2.0" generationTool="ipm 0.1.0" generationDateAndTime="2026-12-13T00:00:00Z" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="WalkingEngine" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -407,6 +407,24 @@
     <ScalarVariable name="joint.right.ankle_roll" valueReference="242" description="commanded right ankle_roll angle" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad"/>
     </ScalarVariable>
+    <ScalarVariable name="plan.next.x" valueReference="243" description="the next planned foothold, x, world frame (next: where the swing foot lands; past the plan&apos;s end the last one repeats)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="plan.next.y" valueReference="244" description="the next planned foothold, y, world frame (next: where the swing foot lands; past the plan&apos;s end the last one repeats)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="plan.second.x" valueReference="245" description="the second planned foothold, x, world frame (next: where the swing foot lands; past the plan&apos;s end the last one repeats)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="plan.second.y" valueReference="246" description="the second planned foothold, y, world frame (next: where the swing foot lands; past the plan&apos;s end the last one repeats)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="plan.third.x" valueReference="247" description="the third planned foothold, x, world frame (next: where the swing foot lands; past the plan&apos;s end the last one repeats)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="plan.third.y" valueReference="248" description="the third planned foothold, y, world frame (next: where the swing foot lands; past the plan&apos;s end the last one repeats)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
     <ScalarVariable name="state.code" valueReference="10" description="state: 0 idle, 1 initialize, 2 single support, 3 double support" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
@@ -512,6 +530,12 @@
       <Unknown index="130" dependencies=""/>
       <Unknown index="131" dependencies=""/>
       <Unknown index="132" dependencies=""/>
+      <Unknown index="133" dependencies=""/>
+      <Unknown index="134" dependencies=""/>
+      <Unknown index="135" dependencies=""/>
+      <Unknown index="136" dependencies=""/>
+      <Unknown index="137" dependencies=""/>
+      <Unknown index="138" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="79"/>
@@ -568,6 +592,12 @@
       <Unknown index="130"/>
       <Unknown index="131"/>
       <Unknown index="132"/>
+      <Unknown index="133"/>
+      <Unknown index="134"/>
+      <Unknown index="135"/>
+      <Unknown index="136"/>
+      <Unknown index="137"/>
+      <Unknown index="138"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -407,3 +407,195 @@ fn publisher_is_send() {
     fn send<T: Send>() {}
     send::<Publisher>();
 }
+
+/// A deterministic xorshift generator: the fuzz cases are the same on every run.
+struct Fuzz(u64);
+
+impl Fuzz {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+/// What a hostile or broken peer sends, built from valid messages: cut short at any length,
+/// bytes flipped, random bytes spliced in, length and count fields set huge, pure noise, deep
+/// or huge JSON, under valid, mismatched and odd keys.
+fn hostile_case(fuzz: &mut Fuzz, valid: &[Vec<u8>]) -> (String, Vec<u8>) {
+    let base = &valid[fuzz.below(valid.len())];
+    let mut bytes = base.clone();
+    match fuzz.below(8) {
+        0 => bytes.truncate(fuzz.below(base.len())),
+        1 => {
+            for _ in 0..1 + fuzz.below(8) {
+                let i = fuzz.below(bytes.len());
+                bytes[i] ^= 1 << fuzz.below(8);
+            }
+        }
+        2 => {
+            let at = fuzz.below(bytes.len());
+            let noise: Vec<u8> = (0..fuzz.below(64)).map(|_| fuzz.next() as u8).collect();
+            bytes.splice(at..at, noise);
+        }
+        3 => {
+            // A u32/u64 field in the binary header claiming billions of samples or signals.
+            let at = fuzz.below(bytes.len().min(64).saturating_sub(8)) & !3;
+            bytes[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        }
+        4 => bytes = (0..fuzz.below(4096)).map(|_| fuzz.next() as u8).collect(),
+        5 => bytes = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000)).into_bytes(),
+        6 => {
+            bytes = format!(
+                r#"{{"format":"ipm-telemetry","version":2,"type":"params","run":"h","unit":"x","signals":[],"params":{{"k":"{}"}}}}"#,
+                "A".repeat(fuzz.below(1 << 20))
+            )
+            .into_bytes()
+        }
+        _ => {}
+    }
+    let key = match fuzz.below(4) {
+        0 => "ipm/r/u/state".to_string(),
+        1 => "ipm/h/x/event".to_string(),
+        2 => format!("ipm/{}/{}/params", "é".repeat(fuzz.below(40)), fuzz.next()),
+        _ => "ipm/r/u".to_string(),
+    };
+    (key, bytes)
+}
+
+/// 20,000 hostile messages interleaved with a valid unit's batches: nothing panics, every one
+/// is counted (recorded, malformed or foreign), and the valid unit's samples are all in the file
+/// with their values.
+#[test]
+fn hostile_messages_never_stop_a_recording_or_lose_a_valid_sample() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut sinks = Sinks::new();
+    sinks.push(Box::new(
+        McapSink::create(&dir.path().join("fuzz.mcap")).expect("mcap"),
+    ));
+    let mut ingest = Ingest::new(sinks);
+    let mut hostile_batch = batch(0, 7);
+    hostile_batch.run = "h".into();
+    hostile_batch.unit = "x".into();
+    let event = ipm::telemetry::Event {
+        run: "h".into(),
+        unit: "x".into(),
+        seq: 0,
+        time: 0.1,
+        kind: ipm::telemetry::EventKind::Fallen,
+        detail: "fuzz".into(),
+    };
+    let valid = vec![
+        format::encode_state(&hostile_batch),
+        format::encode_event(&event),
+        format::encode_state(&batch(0, 3)),
+    ];
+    let mut fuzz = Fuzz(0x9e37_79b9_7f4a_7c15);
+    let (mut sent, mut good) = (0u64, 0u64);
+    for i in 0..20_000 {
+        let (key, payload) = hostile_case(&mut fuzz, &valid);
+        ingest.handle(&key, &payload).expect("no sink error");
+        sent += 1;
+        if i % 200 == 0 {
+            // The valid unit `v`, one batch every 200 hostile messages.
+            let mut b = batch(good, 10);
+            b.unit = "v".into();
+            ingest
+                .handle("ipm/r/v/state", &format::encode_state(&b))
+                .expect("written");
+            sent += 1;
+            good += 1;
+        }
+    }
+    let s = ingest.stats().clone();
+    assert_eq!(s.messages, sent);
+    assert!(s.malformed > 10_000 && s.foreign > 0, "{s:?}");
+    let files = ingest.finish().expect("finish");
+    let msgs = read_mcap(&files[0]);
+    let v = samples_of(&msgs, "ipm/r/v/state/");
+    assert_eq!(
+        v.len() as u64,
+        good * 10,
+        "every valid sample is in the file"
+    );
+    for (k, sample) in v.iter().enumerate() {
+        assert_eq!(
+            sample["com.x"],
+            serde_json::json!((k % 10) as f64),
+            "sample {k}"
+        );
+    }
+}
+
+/// A hostile peer on the same router-less loopback network floods the recorder's key space with
+/// 3,000 mutated messages while a real publisher streams a run: the recording survives, counts
+/// them, and holds the publisher's run complete and bit-exact.
+#[test]
+fn a_hostile_zenoh_peer_cannot_spoil_a_recording() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let expected = reference();
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mut sinks = Sinks::new();
+    sinks.push(Box::new(
+        McapSink::create(&dir.path().join("run.mcap")).expect("mcap"),
+    ));
+    let mut cfg = RecorderConfig::new("ipm/**");
+    cfg.zenoh = ZenohOptions::listen_on(endpoint.clone());
+    let recorder = Recorder::start(&cfg, sinks).expect("recorder starts");
+    let stop = Arc::new(AtomicBool::new(false));
+    let handle = {
+        let stop = Arc::clone(&stop);
+        std::thread::spawn(move || recorder.run(&stop, None))
+    };
+
+    let hostile = {
+        let endpoint = endpoint.clone();
+        std::thread::spawn(move || {
+            // A plain Zenoh peer, not ours: it sends whatever it likes.
+            let config = ZenohOptions::connect_to(endpoint)
+                .config(Role::Publisher)
+                .expect("config");
+            let session = zenoh::open(config).wait().expect("hostile session");
+            let mut b = batch(0, 7);
+            b.run = "h".into();
+            let valid = vec![format::encode_state(&b), format::encode_state(&batch(0, 3))];
+            let mut fuzz = Fuzz(0x2545_f491_4f6c_dd1d);
+            for _ in 0..3_000 {
+                let (key, payload) = hostile_case(&mut fuzz, &valid);
+                // Keys Zenoh itself refuses are the peer's problem, not the recorder's.
+                let _ = session.put(key.as_str(), payload).wait();
+            }
+        })
+    };
+    let mut pc = PublisherConfig::new("t2", "lipm");
+    pc.zenoh = ZenohOptions::connect_to(endpoint);
+    pc.batch_len = 100;
+    pc.wait_for_subscriber = Duration::from_secs(10);
+    let mut p = Publisher::open(
+        pc,
+        model_signals(ModelKind::Lipm),
+        serde_json::json!({"model": "lipm"}),
+    )
+    .expect("publisher starts");
+    run_case(ModelKind::Lipm, &Params::default(), ANKLE, 0.0, 0.1, &mut p).expect("runs");
+    let stats = p.close();
+    hostile.join().expect("hostile peer");
+    assert_eq!(stats.samples_dropped, 0, "{stats:?}");
+    assert_eq!(stats.unconfirmed(), 0, "{stats:?}");
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    let (rstats, files) = handle.join().expect("recorder thread").expect("recording");
+    // Zenoh may drop some of a flood (its default congestion control): most arrive.
+    assert!(rstats.malformed + rstats.foreign > 500, "{rstats:?}");
+    let msgs = read_mcap(&files[0]);
+    let states = samples_of(&msgs, "ipm/t2/lipm/state/");
+    assert_eq!(states.len(), expected.len());
+    for (v, s) in states.iter().zip(&expected) {
+        assert_eq!(v["time"].as_f64(), Some(s.time));
+        assert_eq!(v["com.x"].as_f64(), Some(s.outputs.x));
+    }
+}

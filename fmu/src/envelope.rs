@@ -31,8 +31,8 @@ pub const MAGIC: &[u8; 8] = b"IPMFMUST";
 /// The current format version; bump it whenever the payload changes (2: unit bytes
 /// length-prefixed, unit kinds beyond the six models, the model anchor; 3: where the model
 /// anchor moved from since the last step; 4: one codec for every unit, lengths as `u64` and
-/// absent times as a single byte).
-pub const FORMAT_VERSION: u32 = 4;
+/// absent times as a single byte; 5: the walking engine's planned footholds).
+pub const FORMAT_VERSION: u32 = 5;
 const HEADER: usize = 8 + 4 + 32 + 8;
 const CHECKSUM: usize = 32;
 
@@ -242,7 +242,7 @@ mod tests {
         }
     }
 
-    /// States of older formats (`IPMFMUST` versions 2 and 3, the one before the shared codec)
+    /// States of older formats (`IPMFMUST` versions 2 and 3, 4 before the walking engine reported its planned footholds)
     /// are refused by their version, with the reason, before anything else is read, even when
     /// their checksum is valid; a newer one is refused too.
     #[test]
@@ -255,7 +255,8 @@ mod tests {
         for (version, era) in [
             (2u32, "older build"),
             (3, "older build"),
-            (5, "newer build"),
+            (4, "older build"),
+            (6, "newer build"),
         ] {
             let mut bytes = current.clone();
             bytes[8..12].copy_from_slice(&version.to_le_bytes());

@@ -13,6 +13,7 @@ use super::config::EngineConfig;
 use super::error::EngineError;
 use super::footsteps::{
     recovery_foothold, validate_step, ClampReport, Foothold, FootstepPlan, Step, StepLimits,
+    PLAN_LEN,
 };
 use super::ik::{LegGeometry, LegJoints};
 use super::plant::{PlantCommand, PlantState};
@@ -82,7 +83,19 @@ pub struct ControllerOutputs {
     pub joints: [LegJoints; 2],
     /// Whether each leg's IK target was reachable.
     pub ik_reachable: [bool; 2],
+    /// The next [`PLANNED_FOOTHOLDS`] footholds of the plan, `[x, y]`, m: the first is where
+    /// the swing foot lands (after a recovery step re-aims, the re-aimed one). Past the plan's
+    /// end, and in Idle, they repeat the last foothold there is (drawn as nothing new).
+    pub planned: [[f64; 2]; PLANNED_FOOTHOLDS],
 }
+
+/// How many footholds ahead the controller reports (`plan.<k>.x`, `plan.<k>.y`): a step and a
+/// half of walking is what a person watching a recovery looks ahead at.
+pub const PLANNED_FOOTHOLDS: usize = 3;
+
+/// The planned footholds as variable names call them, nearest first (`plan.next.x`: where the
+/// swing foot lands).
+pub const PLANNED_NAMES: [&str; PLANNED_FOOTHOLDS] = ["next", "second", "third"];
 
 /// Commands waiting for the next tick: start/stop (the last one wins) and a validated step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -729,6 +742,20 @@ impl WalkingController {
             swing_foot: self.swing_foot,
             joints,
             ik_reachable: reach,
+            planned: self.planned_footholds(),
         };
+    }
+
+    /// `plan.footholds[1..=PLANNED_FOOTHOLDS]`, the last valid one repeated past the plan's end;
+    /// in Idle (no plan) the stance feet.
+    fn planned_footholds(&self) -> [[f64; 2]; PLANNED_FOOTHOLDS] {
+        let len = self.plan.len.min(PLAN_LEN);
+        std::array::from_fn(|k| {
+            if self.sm.state == WalkState::Idle || len == 0 {
+                let f = self.feet[k % 2];
+                return [f[0], f[1]];
+            }
+            self.plan.footholds[(k + 1).min(len - 1)].pos.to_array()
+        })
     }
 }

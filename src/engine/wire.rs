@@ -23,7 +23,7 @@ use crate::params::Params;
 use std::sync::Arc;
 
 /// Magic and format version at the start of every snapshot.
-const MAGIC: &[u8; 8] = b"IPMWALK\x01";
+const MAGIC: &[u8; 8] = b"IPMWALK\x02";
 
 impl Wire for ModelKind {
     fn put(&self, w: &mut Writer) {
@@ -100,6 +100,7 @@ wire_struct!(ControllerOutputs {
     swing_foot,
     joints,
     ik_reachable,
+    planned,
 });
 wire_struct!(PendingCommands { run, walk });
 wire_struct!(RecoverySet { ankle, hip, step });

@@ -1,10 +1,12 @@
 //! Foxglove's well-known messages in our MCAP files, built with the `foxglove` crate (its
 //! protobuf schemas and encoding): `foxglove.SceneUpdate` draws each unit's scene in the 3D panel,
-//! `foxglove.Log` lists the events in the Log panel.
+//! `foxglove.Log` lists the events in the Log panel, `foxglove.FrameTransforms` pose a walking
+//! robot's links (the URDF the main job writes beside the recording) in the 3D panel.
 
 use foxglove::schemas::{
-    line_primitive, log, ArrowPrimitive, Color, CubePrimitive, LinePrimitive, Log, Point3, Pose,
-    Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, TextPrimitive, Timestamp, Vector3,
+    line_primitive, log, ArrowPrimitive, Color, CubePrimitive, FrameTransform, FrameTransforms,
+    LinePrimitive, Log, Point3, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive,
+    TextPrimitive, Timestamp, Vector3,
 };
 use foxglove::Encode;
 
@@ -112,6 +114,8 @@ pub fn scene_update(unit: &str, time: f64, shapes: &[Shape]) -> SceneUpdate {
                 color: rgb8(*rgb),
                 ..Default::default()
             })),
+            // The frames of a robot's links: a scene entity draws in one frame, so nothing here.
+            Shape::Frames(..) => {}
             Shape::Arrows(_, arrows, rgb) => {
                 e.arrows.extend(arrows.iter().map(|&(origin, v)| {
                     let length = v[0].hypot(v[2]);
@@ -153,6 +157,37 @@ pub fn event_log(time: f64, line: &str, unit: &str, warning: bool) -> Log {
         file: String::new(),
         line: 0,
     }
+}
+
+/// The named frames of `shapes` ([`Shape::Frames`]: a robot's links by its joint angles) as
+/// `foxglove.FrameTransforms` at `time`, each from its parent (a frame without one from
+/// [`SCENE_FRAME`]); `None` when the scene has none.
+pub fn frame_transforms(time: f64, shapes: &[Shape]) -> Option<FrameTransforms> {
+    let transforms: Vec<FrameTransform> = shapes
+        .iter()
+        .filter_map(|s| match s {
+            Shape::Frames(_, frames) => Some(frames),
+            _ => None,
+        })
+        .flatten()
+        .map(|f| {
+            let (s, c) = (0.5 * f.angle).sin_cos();
+            let [x, y, z] = f.translation;
+            FrameTransform {
+                timestamp: Some(timestamp(time)),
+                parent_frame_id: f.parent.clone().unwrap_or_else(|| SCENE_FRAME.into()),
+                child_frame_id: f.child.clone(),
+                translation: Some(Vector3 { x, y, z }),
+                rotation: Some(Quaternion {
+                    x: f.axis[0] * s,
+                    y: f.axis[1] * s,
+                    z: f.axis[2] * s,
+                    w: c,
+                }),
+            }
+        })
+        .collect();
+    (!transforms.is_empty()).then_some(FrameTransforms { transforms })
 }
 
 #[cfg(test)]

@@ -8,8 +8,14 @@
 //! well-known `foxglove.Log` on `ipm/<run>/<unit>/log` (Foxglove's Log panel lists them), and,
 //! for units with `com.x` and `com.z`, their 3D scene ([`super::scene`]: body, foot, labelled
 //! points, push, capture band) as a `foxglove.SceneUpdate` on `ipm/<run>/<unit>/scene` every
-//! 10 ms of simulation time (the 3D panel; see [`super::foxglove_msgs`]). Channel metadata: `run`, `unit`, `group`, `signals` (the original
+//! 10 ms of simulation time (the 3D panel; see [`super::foxglove_msgs`]), and for a walking
+//! robot its links' `foxglove.FrameTransforms` on `ipm/<run>/<unit>/tf` (the URDF written
+//! beside the recording then moves in Foxglove's 3D panel). Channel metadata: `run`, `unit`, `group`, `signals` (the original
 //! names, in field order after `time`) and `units`.
+//! Beyond [`OWN_CHANNEL_UNITS`] units (a study's whole grid) the next units share channels per
+//! run, signal list and group: `ipm/<run>/units/state/<group>` (metadata `unit` = `units`), each
+//! message ending with a `string` field naming its unit ([`FlatMessage::shared`]), events on
+//! `ipm/<run>/units/event` (JSON with `unit`) and `.../units/log`, and no scene.
 //! `log_time = publish_time =` simulation time in ns, so Foxglove and PlotJuggler plot on the
 //! simulation clock. Metadata records: `ipm` (format and software versions, written first)
 //! and one `params` record per unit (written when its parameters arrive). A write error (a
@@ -24,10 +30,10 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{json, Value};
 
-use foxglove::schemas::{Log, SceneUpdate};
+use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
 
 use super::format::{signal_groups, time_nanos, Event, EventKind, RunParams, Signal, StateBatch};
-use super::foxglove_msgs::{encode, event_log, scene_update, schema};
+use super::foxglove_msgs::{encode, event_log, frame_transforms, scene_update, schema};
 use super::keys::{key, StreamKind};
 use super::mcap_writer::McapWriter;
 use super::protobuf::FlatMessage;
@@ -69,7 +75,8 @@ fn event_schema() -> Value {
         "properties": {
             "time": {"type": "number", "description": "simulation time, s"},
             "kind": {"type": "string", "enum": ["push_start", "push_end", "strategy_switch", "step_placed", "recovered", "fallen"]},
-            "detail": {"type": "string"}
+            "detail": {"type": "string"},
+            "unit": {"type": "string", "description": "the unit, on channels units share (ipm/<run>/units/event)"}
         }
     })
 }
@@ -77,6 +84,8 @@ fn event_schema() -> Value {
 /// A unit's scene channel: its id, the time of its last pose, and how the unit is drawn.
 struct Scene {
     id: u16,
+    /// The unit's `FrameTransforms` channel, once it has frames (a walking robot).
+    tf: Option<u16>,
     last: f64,
     drawing: UnitScene,
 }
@@ -85,10 +94,16 @@ struct Scene {
 pub struct McapSink<W: Write = BufWriter<File>> {
     writer: Option<McapWriter<W>>,
     path: PathBuf,
-    /// Per unit: its signal list (the first one it sent) and the group channels of it.
-    states: HashMap<(String, String), (Vec<Signal>, Vec<GroupChannel>)>,
-    /// Per unit: the JSON event channel and its `foxglove.Log` twin.
+    /// Per unit: its signal list (the first one it sent) and where its samples go.
+    states: HashMap<(String, String), (Vec<Signal>, Layout)>,
+    /// Channels units share (beyond [`OWN_CHANNEL_UNITS`]): per run and signal list.
+    shared: Vec<SharedChannels>,
+    /// Per unit: the JSON event channel and its `foxglove.Log` twin (shared ones too).
     events: HashMap<(String, String), (u16, u16)>,
+    /// Per run: the event channels units share.
+    shared_events: HashMap<String, (u16, u16)>,
+    /// Units with channels of their own.
+    own_units: usize,
     /// Per unit with a scene: its scene channel, last pose and drawing.
     scenes: HashMap<(String, String), Scene>,
     /// Per unit: its announced parameters (which model to draw, with what foot).
@@ -114,9 +129,34 @@ pub struct Refused {
     pub first: Option<String>,
 }
 
-/// Channels kept free for a unit's event, log and scene channels when its state channels are
+/// Channels kept free for a unit's event, log, scene and frame (`tf`) channels when its state channels are
 /// added, so a unit that is recorded gets all of its channels.
-const PER_UNIT_EXTRA: usize = 3;
+const PER_UNIT_EXTRA: usize = 4;
+
+/// The `unit` of shared channels (their topics are `ipm/<run>/units/...`); each message names
+/// its unit.
+pub const SHARED_UNIT: &str = "units";
+
+/// Units recorded on channels of their own (each about 7: its groups, events, log, scene);
+/// later units share one channel per run, signal list and group (`ipm/<run>/units/...`, the unit
+/// a field of every message) and have no scene, so a study's whole grid fits the 65535
+/// channels MCAP allows.
+pub const OWN_CHANNEL_UNITS: usize = 1000;
+
+/// Where a unit's samples go.
+enum Layout {
+    /// Channels of its own.
+    Own(Vec<GroupChannel>),
+    /// An entry of `McapSink::shared`.
+    Shared(usize),
+}
+
+/// Group channels that units of one run with one signal list share.
+struct SharedChannels {
+    run: String,
+    signals: Vec<Signal>,
+    channels: Vec<GroupChannel>,
+}
 
 impl McapSink<BufWriter<File>> {
     /// Creates the file at `path`, or at a numbered free name if it exists (never overwrites).
@@ -152,7 +192,10 @@ impl<W: Write> McapSink<W> {
             writer: Some(writer),
             path,
             states: HashMap::new(),
+            shared: Vec::new(),
             events: HashMap::new(),
+            shared_events: HashMap::new(),
+            own_units: 0,
             scenes: HashMap::new(),
             announced: HashMap::new(),
             buf: Vec::with_capacity(512),
@@ -239,6 +282,7 @@ impl<W: Write> McapSink<W> {
                 let id = self.add_foxglove_channel::<SceneUpdate>(&topic, &b.run, &b.unit)?;
                 Scene {
                     id,
+                    tf: None,
                     last: f64::NEG_INFINITY,
                     drawing,
                 }
@@ -259,9 +303,34 @@ impl<W: Write> McapSink<W> {
                 });
                 break;
             }
+            let tf = frame_transforms(t, &shapes);
             let t = time_nanos(t);
             let w = self.writer()?;
             if let Err(e) = w.message(scene.id, t, t, &buf) {
+                result = Err(self.fail(e));
+                break;
+            }
+            let Some(tf) = tf else { continue };
+            let id = match scene.tf {
+                Some(id) => id,
+                None if self.writer()?.channels_left() == 0 => continue,
+                None => {
+                    let topic = format!("ipm/{}/{}/tf", b.run, b.unit);
+                    let id =
+                        self.add_foxglove_channel::<FrameTransforms>(&topic, &b.run, &b.unit)?;
+                    scene.tf = Some(id);
+                    id
+                }
+            };
+            if let Err(message) = encode(&tf, &mut buf) {
+                result = Err(TelemetryError::Mcap {
+                    path: self.path.clone(),
+                    message,
+                });
+                break;
+            }
+            let w = self.writer()?;
+            if let Err(e) = w.message(id, t, t, &buf) {
                 result = Err(self.fail(e));
                 break;
             }
@@ -300,12 +369,52 @@ impl<W: Write> McapSink<W> {
         }
     }
 
-    /// Adds the group channels of a signal list of a unit.
-    fn add_state_channels(&mut self, b: &StateBatch) -> Result<Vec<GroupChannel>, TelemetryError> {
+    /// Where a new unit's samples go: channels of its own while fewer than
+    /// [`OWN_CHANNEL_UNITS`] units have them (and they fit), else the channels its run's units
+    /// with the same signals share; `None` when not even those fit.
+    fn layout_of(&mut self, b: &StateBatch) -> Result<Option<Layout>, TelemetryError> {
+        let groups = signal_groups(&b.signals).len();
+        if self.own_units < OWN_CHANNEL_UNITS
+            && self.writer()?.channels_left() >= groups + PER_UNIT_EXTRA
+        {
+            let channels = self.add_state_channels(b, false)?;
+            self.own_units += 1;
+            return Ok(Some(Layout::Own(channels)));
+        }
+        if let Some(i) = self
+            .shared
+            .iter()
+            .position(|s| s.run == b.run && s.signals == b.signals)
+        {
+            return Ok(Some(Layout::Shared(i)));
+        }
+        if self.writer()?.channels_left() < groups + 2 {
+            return Ok(None);
+        }
+        let channels = self.add_state_channels(b, true)?;
+        self.shared.push(SharedChannels {
+            run: b.run.clone(),
+            signals: b.signals.clone(),
+            channels,
+        });
+        Ok(Some(Layout::Shared(self.shared.len() - 1)))
+    }
+
+    /// Adds the group channels of a signal list of a unit (with `shared`, of every unit of its
+    /// run with that signal list: `ipm/<run>/units/state/<group>`, the unit in each message).
+    fn add_state_channels(
+        &mut self,
+        b: &StateBatch,
+        shared: bool,
+    ) -> Result<Vec<GroupChannel>, TelemetryError> {
         let mut out = Vec::new();
         for (group, fields) in signal_groups(&b.signals) {
             let names: Vec<&str> = fields.iter().map(|(f, _)| *f).collect();
-            let message = FlatMessage::new(&message_name(group), &names);
+            let message = if shared {
+                FlatMessage::shared(&message_name(group), &names)
+            } else {
+                FlatMessage::new(&message_name(group), &names)
+            };
             let signals: Vec<&str> = fields
                 .iter()
                 .map(|(_, c)| b.signals[*c].name.as_str())
@@ -314,9 +423,10 @@ impl<W: Write> McapSink<W> {
                 .iter()
                 .map(|(_, c)| (b.signals[*c].name.as_str(), b.signals[*c].si_unit.as_str()))
                 .collect();
+            let unit = if shared { SHARED_UNIT } else { b.unit.as_str() };
             let meta = BTreeMap::from([
                 ("run".to_string(), b.run.clone()),
-                ("unit".to_string(), b.unit.clone()),
+                ("unit".to_string(), unit.to_string()),
                 ("group".to_string(), group.to_string()),
                 (
                     "signals".to_string(),
@@ -327,7 +437,7 @@ impl<W: Write> McapSink<W> {
                     serde_json::to_string(&units).unwrap_or_default(),
                 ),
             ]);
-            let topic = format!("{}/{group}", key(&b.run, &b.unit, StreamKind::State));
+            let topic = format!("{}/{group}", key(&b.run, unit, StreamKind::State));
             let w = self.writer()?;
             let sid = w.add_schema(&message.full_name, "protobuf", &message.descriptor_set());
             let id = w
@@ -375,71 +485,101 @@ impl<W: Write> Sink for McapSink<W> {
 
     fn state(&mut self, b: &StateBatch) -> Result<(), TelemetryError> {
         let k = (b.run.clone(), b.unit.clone());
-        let (signals, channels) = match self.states.remove(&k) {
-            Some((signals, channels)) if signals == b.signals => (signals, channels),
+        let (signals, layout) = match self.states.remove(&k) {
+            Some((signals, layout)) if signals == b.signals => (signals, layout),
             Some(first) => {
                 self.states.insert(k, first);
                 self.refuse_batch(b, "a unit sent other columns than in its first batch");
                 return Ok(());
             }
-            None => {
-                let needed = signal_groups(&b.signals).len() + PER_UNIT_EXTRA;
-                if self.writer()?.channels_left() < needed {
+            None => match self.layout_of(b)? {
+                Some(layout) => (b.signals.clone(), layout),
+                None => {
                     self.refuse_batch(b, "the file holds as many channels as MCAP allows");
                     return Ok(());
                 }
-                (b.signals.clone(), self.add_state_channels(b)?)
-            }
+            },
+        };
+        let (channels, unit) = match &layout {
+            Layout::Own(channels) => (channels, None),
+            Layout::Shared(i) => (&self.shared[*i].channels, Some(b.unit.as_str())),
         };
         let mut buf = std::mem::take(&mut self.buf);
         let mut result = Ok(());
         'rows: for row in 0..b.len() {
             let t = time_nanos(b.time[row]);
-            for c in &channels {
-                let values = c.columns.iter().map(|&col| b.values[col][row]);
-                c.message
-                    .encode(&mut buf, std::iter::once(b.time[row]).chain(values));
-                let w = self.writer()?;
+            for c in channels {
+                let values = std::iter::once(b.time[row])
+                    .chain(c.columns.iter().map(|&col| b.values[col][row]));
+                match unit {
+                    None => c.message.encode(&mut buf, values),
+                    Some(unit) => c.message.encode_shared(&mut buf, values, unit),
+                }
+                let Some(w) = self.writer.as_mut() else {
+                    break 'rows;
+                };
                 if let Err(e) = w.message(c.id, t, t, &buf) {
-                    result = Err(self.fail(e));
+                    result = Err(e);
                     break 'rows;
                 }
             }
         }
         self.buf = buf;
-        self.states.insert(k, (signals, channels));
-        result.and_then(|()| self.scene(b))
+        let own = matches!(layout, Layout::Own(_));
+        self.states.insert(k, (signals, layout));
+        let result = match result {
+            Err(e) => Err(self.fail(e)),
+            Ok(()) => self.writer().map(|_| ()),
+        };
+        // Units on shared channels are many (a study's grid): no scene of their own.
+        result.and_then(|()| if own { self.scene(b) } else { Ok(()) })
     }
 
     fn event(&mut self, e: &Event) -> Result<(), TelemetryError> {
         let k = (e.run.clone(), e.unit.clone());
-        let (id, log_id) = match self.events.get(&k) {
+        // A unit on shared channels (or one that will be: its events may come first) writes
+        // its events to its run's shared event channels.
+        let shared = match self.states.get(&k) {
+            Some((_, layout)) => matches!(layout, Layout::Shared(_)),
+            None => self.own_units >= OWN_CHANNEL_UNITS && !self.events.contains_key(&k),
+        };
+        let known = if shared {
+            self.shared_events.get(&e.run)
+        } else {
+            self.events.get(&k)
+        };
+        let (id, log_id) = match known {
             Some(ids) => *ids,
             None => {
                 if self.writer()?.channels_left() < 2 {
                     self.refuse_event("the file holds as many channels as MCAP allows");
                     return Ok(());
                 }
-                let topic = key(&e.run, &e.unit, StreamKind::Event);
+                let unit = if shared { SHARED_UNIT } else { e.unit.as_str() };
+                let topic = key(&e.run, unit, StreamKind::Event);
                 let meta = BTreeMap::from([
                     ("run".to_string(), e.run.clone()),
-                    ("unit".to_string(), e.unit.clone()),
+                    ("unit".to_string(), unit.to_string()),
                 ]);
                 let schema = event_schema().to_string();
                 let w = self.writer()?;
                 let sid = w.add_schema("ipm.event", "jsonschema", schema.as_bytes());
                 let r = w.add_channel(sid, &topic, "json", meta);
                 let id = r.map_err(|err| self.fail(err))?;
-                let log_topic = format!("ipm/{}/{}/log", e.run, e.unit);
-                let log = self.add_foxglove_channel::<Log>(&log_topic, &e.run, &e.unit)?;
-                self.events.insert(k, (id, log));
+                let log_topic = format!("ipm/{}/{unit}/log", e.run);
+                let log = self.add_foxglove_channel::<Log>(&log_topic, &e.run, unit)?;
+                if shared {
+                    self.shared_events.insert(e.run.clone(), (id, log));
+                } else {
+                    self.events.insert(k, (id, log));
+                }
                 (id, log)
             }
         };
         let mut text = String::new();
         let _ = write!(
             text,
-            "{{\"time\":{},\"kind\":\"{}\",\"detail\":{}}}",
+            "{{\"time\":{},\"kind\":\"{}\",\"detail\":{}",
             if e.time.is_finite() {
                 self.fmt.format_finite(e.time).to_string()
             } else {
@@ -448,6 +588,10 @@ impl<W: Write> Sink for McapSink<W> {
             e.kind.as_str(),
             quoted(&e.detail)
         );
+        if shared {
+            let _ = write!(text, ",\"unit\":{}", quoted(&e.unit));
+        }
+        text.push('}');
         let t = time_nanos(e.time);
         let line = if e.detail.is_empty() {
             e.kind.as_str().to_string()

@@ -10,7 +10,7 @@
 //! - [`recorder`]: subscribes and writes [`sink::Sink`]s until stopped; [`mcap_sink`] is the
 //!   MCAP file ([`foxglove_msgs`]: Foxglove's scene and log messages; [`scene`]: what it and
 //!   the Rerun recording of the `ipm-viewer` crate draw in 3D); [`recover`] salvages an MCAP
-//!   cut short by a crash.
+//!   cut short by a crash; [`mcap_replay`] reads one of our MCAP files back into a sink.
 //! - [`direct`]: recording without Zenoh (the study's chosen runs, a co-simulation's results);
 //!   [`walking_run`]: a push-recovery run of the walking engine.
 //!
@@ -24,6 +24,8 @@ pub mod format;
 #[cfg(feature = "telemetry")]
 pub mod foxglove_msgs;
 pub mod keys;
+#[cfg(feature = "telemetry")]
+pub mod mcap_replay;
 #[cfg(feature = "telemetry")]
 pub mod mcap_sink;
 #[cfg(feature = "telemetry")]

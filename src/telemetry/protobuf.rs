@@ -5,7 +5,8 @@
 //! One message type per signal group: field 1 is `time` (simulation time, s), fields 2.. the
 //! group's signals in order. Names become protobuf identifiers (`[A-Za-z0-9_]`, made unique);
 //! the channel metadata keeps the original signal names. Every field is written, zeros too,
-//! so a decoder sees the exact value of each sample.
+//! so a decoder sees the exact value of each sample. A message type many units share ends with
+//! a `string` field naming the unit.
 
 /// Protobuf wire type of a 64-bit fixed-size field (`double`).
 const WIRE_I64: u64 = 1;
@@ -49,7 +50,8 @@ pub fn identifier(name: &str) -> String {
     s
 }
 
-/// A flat message type of doubles: `time` then `fields`, with their encoded tags.
+/// A flat message type of doubles: `time` then `fields`, with their encoded tags; a shared
+/// one ([`FlatMessage::shared`]) ends with the `string` name of the unit each message is of.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlatMessage {
     /// Fully qualified name, `ipm.<Name>`.
@@ -58,6 +60,8 @@ pub struct FlatMessage {
     pub fields: Vec<String>,
     /// The encoded key of each field.
     tags: Vec<Vec<u8>>,
+    /// The name of the trailing `string` field holding the unit (shared messages only).
+    pub unit_field: Option<String>,
 }
 
 impl FlatMessage {
@@ -86,7 +90,21 @@ impl FlatMessage {
             full_name: format!("ipm.{}", identifier(name)),
             fields: names,
             tags,
+            unit_field: None,
         }
+    }
+
+    /// A message type for a channel many units share: [`FlatMessage::new`]'s fields, then the
+    /// unit's name as a `string` field (`unit`, made unique), so one channel per signal group
+    /// serves a whole study.
+    pub fn shared(name: &str, fields: &[&str]) -> Self {
+        let mut m = Self::new(&format!("{name}Units"), fields);
+        let mut unit = "unit".to_string();
+        while m.fields.contains(&unit) {
+            unit.insert(0, '_');
+        }
+        m.unit_field = Some(unit);
+        m
     }
 
     /// The schema: a serialised `google.protobuf.FileDescriptorSet` with one proto3 file
@@ -102,6 +120,14 @@ impl FlatMessage {
             varint_field(&mut field, 4, 1); // label: LABEL_OPTIONAL
             varint_field(&mut field, 5, 1); // type: TYPE_DOUBLE
             len_field(&mut message, 2, &field); // DescriptorProto.field
+        }
+        if let Some(unit) = &self.unit_field {
+            let mut field = Vec::new();
+            len_field(&mut field, 1, unit.as_bytes());
+            varint_field(&mut field, 3, self.fields.len() as u64 + 1);
+            varint_field(&mut field, 4, 1);
+            varint_field(&mut field, 5, 9); // type: TYPE_STRING
+            len_field(&mut message, 2, &field);
         }
         let mut file = Vec::new();
         len_field(&mut file, 1, format!("ipm/{short}.proto").as_bytes()); // name
@@ -120,6 +146,9 @@ impl FlatMessage {
         for (i, f) in self.fields.iter().enumerate() {
             s.push_str(&format!("  double {f} = {};\n", i + 1));
         }
+        if let Some(unit) = &self.unit_field {
+            s.push_str(&format!("  string {unit} = {};\n", self.fields.len() + 1));
+        }
         s.push_str("}\n");
         s
     }
@@ -132,12 +161,35 @@ impl FlatMessage {
             out.extend_from_slice(&v.to_le_bytes());
         }
     }
+
+    /// Encodes one message of a shared type: the doubles as [`FlatMessage::encode`], then
+    /// `unit`.
+    pub fn encode_shared(
+        &self,
+        out: &mut Vec<u8>,
+        values: impl IntoIterator<Item = f64>,
+        unit: &str,
+    ) {
+        self.encode(out, values);
+        len_field(out, self.fields.len() as u64 + 1, unit.as_bytes());
+    }
 }
 
 /// Decodes a flat message of doubles (what [`FlatMessage::encode`] writes): the values in
 /// field order, `time` first. Other wire types, field numbers out of order or a cut-short
 /// message are errors naming the byte offset.
 pub fn decode_flat(bytes: &[u8]) -> Result<Vec<f64>, String> {
+    match decode_flat_shared(bytes)? {
+        (values, None) => Ok(values),
+        (_, Some(_)) => {
+            Err("a shared message (it names its unit); read it with decode_flat_shared".into())
+        }
+    }
+}
+
+/// Decodes a flat message that may end with its unit's name ([`FlatMessage::encode_shared`]):
+/// the doubles, `time` first, and the unit if the message names one.
+pub fn decode_flat_shared(bytes: &[u8]) -> Result<(Vec<f64>, Option<String>), String> {
     let mut out = Vec::new();
     let mut at = 0;
     while at < bytes.len() {
@@ -155,6 +207,21 @@ pub fn decode_flat(bytes: &[u8]) -> Result<Vec<f64>, String> {
             }
         }
         let (field, wire) = (k >> 3, k & 7);
+        if wire == WIRE_LEN && field == out.len() as u64 + 1 {
+            let (len, used) = read_varint(&bytes[at..])
+                .ok_or_else(|| format!("unit length cut short at byte {at}"))?;
+            let start = at + used;
+            let end = usize::try_from(len)
+                .ok()
+                .and_then(|n| start.checked_add(n))
+                .filter(|&e| e == bytes.len())
+                .ok_or_else(|| {
+                    format!("byte {at}: the unit name is not the message's last field")
+                })?;
+            let unit = std::str::from_utf8(&bytes[start..end])
+                .map_err(|e| format!("byte {start}: unit name: {e}"))?;
+            return Ok((out, Some(unit.to_string())));
+        }
         if wire != WIRE_I64 || field != out.len() as u64 + 1 {
             return Err(format!(
                 "byte {at}: field {field} of wire type {wire}, expected double field {}",
@@ -169,7 +236,19 @@ pub fn decode_flat(bytes: &[u8]) -> Result<Vec<f64>, String> {
         ]));
         at += 8;
     }
-    Ok(out)
+    Ok((out, None))
+}
+
+/// A varint at the start of `b`: its value and length.
+fn read_varint(b: &[u8]) -> Option<(u64, usize)> {
+    let mut v = 0u64;
+    for (i, byte) in b.iter().enumerate().take(10) {
+        v |= u64::from(byte & 0x7f) << (7 * i);
+        if *byte < 0x80 {
+            return Some((v, i + 1));
+        }
+    }
+    None
 }
 
 #[cfg(test)]
@@ -229,6 +308,31 @@ mod tests {
         assert!(
             decode_flat(&[0x08, 1]).is_err(),
             "a varint field is not ours"
+        );
+    }
+
+    #[test]
+    fn a_shared_message_ends_with_its_unit() {
+        let m = FlatMessage::shared("com", &["x", "unit"]);
+        assert_eq!(m.full_name, "ipm.comUnits");
+        assert_eq!(m.unit_field.as_deref(), Some("_unit"));
+        assert!(
+            m.proto_text().contains("string _unit = 4;"),
+            "{}",
+            m.proto_text()
+        );
+        let mut out = Vec::new();
+        m.encode_shared(&mut out, [0.5, 1.0, 2.0], "lipm_ankle_0.1");
+        let (values, unit) = decode_flat_shared(&out).unwrap();
+        assert_eq!(values, [0.5, 1.0, 2.0]);
+        assert_eq!(unit.as_deref(), Some("lipm_ankle_0.1"));
+        assert!(decode_flat(&out).is_err(), "not a plain flat message");
+        assert!(decode_flat_shared(&out[..out.len() - 1]).is_err());
+        let descriptor = fields(&fields(&m.descriptor_set())[0].2)[2].2.clone();
+        assert_eq!(
+            fields(&descriptor).len(),
+            5,
+            "name + time + x + unit + _unit"
         );
     }
 

@@ -13,7 +13,10 @@
 use serde_json::Value;
 
 use super::format::{RunParams, StateBatch};
+use crate::engine::config::EngineConfig;
+use crate::engine::controller::PLANNED_NAMES;
 use crate::engine::ik::{LegGeometry, LegJoints};
+use crate::engine::urdf::{leg_joints, LegJoint, ROOT_LINK};
 use crate::model::{BalanceModel, Figure, Outputs};
 use crate::models::{Model, ModelKind};
 use crate::params::Params;
@@ -90,6 +93,30 @@ pub enum Shape {
     Boxes(&'static str, Vec<Cuboid>),
     /// Arrows `(origin, vector)` of one colour; none while nothing is pushing.
     Arrows(&'static str, Vec<([f64; 3], [f64; 3])>, [u8; 3]),
+    /// Named coordinate frames (the robot's links, by its URDF's joints, and the frame a camera
+    /// follows); nothing drawn.
+    Frames(&'static str, Vec<Frame>),
+}
+
+/// A named coordinate frame placed in its parent: translation, then a rotation about `axis`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// The parent frame; `None`: the unit's own frame (world, z up).
+    pub parent: Option<String>,
+    /// This frame's name (a URDF link name, or [`follow_frame`]).
+    pub child: String,
+    /// Where its origin is in the parent, m.
+    pub translation: [f64; 3],
+    /// Rotation axis (unit), in the parent.
+    pub axis: [f64; 3],
+    /// Rotation angle, rad.
+    pub angle: f64,
+}
+
+/// The frame that follows a walking robot (its COM over the ground, not turning): what the
+/// viewer's camera looks from, so the robot stays in view as it walks.
+pub fn follow_frame(run: &str, unit: &str) -> String {
+    format!("{run}/{unit}/follow")
 }
 
 impl Shape {
@@ -99,7 +126,8 @@ impl Shape {
             Shape::Balls(n, ..)
             | Shape::Lines(n, ..)
             | Shape::Boxes(n, ..)
-            | Shape::Arrows(n, ..) => n,
+            | Shape::Arrows(n, ..)
+            | Shape::Frames(n, ..) => n,
         }
     }
 }
@@ -134,7 +162,7 @@ impl Columns {
 }
 
 /// Columns of a walking engine's batch: its legs and what it balances on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 struct RobotColumns {
     com: [usize; 3],
     /// Ankle x, y, z of the left and right foot.
@@ -145,6 +173,9 @@ struct RobotColumns {
     zmp_ref: Option<[usize; 2]>,
     cp: Option<[usize; 2]>,
     push: Option<[usize; 2]>,
+    /// The planned footholds ahead (`plan.next.x`, ...), nearest first; none from an engine
+    /// that does not report its plan.
+    plan: Vec<[usize; 2]>,
 }
 
 /// The legs' names, in the order of [`RobotColumns::feet`].
@@ -180,6 +211,10 @@ impl RobotColumns {
             push: col("push.fx".into())
                 .zip(col("push.fy".into()))
                 .map(|(x, y)| [x, y]),
+            plan: PLANNED_NAMES
+                .iter()
+                .map_while(|k| xy(&format!("plan.{k}")))
+                .collect(),
         })
     }
 }
@@ -198,6 +233,10 @@ enum Body {
     Robot {
         columns: RobotColumns,
         leg: LegGeometry,
+        /// The URDF's leg joints with the column of each angle, and the hip offset.
+        joints: Vec<(LegJoint, usize)>,
+        /// The frame the camera follows.
+        follow: String,
     },
 }
 
@@ -216,6 +255,8 @@ const MAX_FOOTPRINTS: usize = 200;
 const SWING_PATH_POSES: usize = 100;
 /// Colour of the footprints the robot left, a lighter grey than its feet.
 pub const FOOTPRINT_RGB: [u8; 3] = [225, 225, 225];
+/// Colour of the planned footholds' outlines, the blue of the capture point they are placed by.
+pub const PLAN_RGB: [u8; 3] = CP_RGB;
 /// Colour of the swing foot's path, gold.
 pub const SWING_RGB: [u8; 3] = [200, 170, 40];
 
@@ -266,8 +307,22 @@ impl UnitScene {
                 knee_max: std::f64::consts::PI,
                 roll_max: std::f64::consts::FRAC_PI_2,
             };
+            let mut config = EngineConfig::default();
+            if let Some(offset) = params.and_then(|a| a.get("walk.hip_offset")?.as_f64()) {
+                config.hip_offset = offset;
+            }
+            let col = |name: &str| b.signals.iter().position(|s| s.name == name);
+            let joints = leg_joints(&p, &config)
+                .into_iter()
+                .filter_map(|j| col(&j.output).map(|c| (j, c)))
+                .collect();
             return Some(Self {
-                body: Body::Robot { columns, leg },
+                body: Body::Robot {
+                    columns,
+                    leg,
+                    joints,
+                    follow: follow_frame(&b.run, &b.unit),
+                },
                 trail: Trail::default(),
                 foot,
                 foot_width: p.foot_width,
@@ -317,9 +372,17 @@ impl UnitScene {
     pub fn shapes(&mut self, b: &StateBatch, r: usize) -> Vec<Shape> {
         match &self.body {
             Body::Model { columns, model, .. } => self.model_shapes(columns, model, b, r),
-            Body::Robot { columns, leg } => {
-                let (columns, leg) = (*columns, *leg);
-                self.robot_shapes(&columns, &leg, b, r)
+            Body::Robot {
+                columns,
+                leg,
+                joints,
+                follow,
+            } => {
+                let (columns, leg) = (columns.clone(), *leg);
+                let frames = robot_frames(&columns, joints, follow, b, r);
+                let mut shapes = self.robot_shapes(&columns, &leg, b, r);
+                shapes.push(Shape::Frames("frames", frames));
+                shapes
             }
         }
     }
@@ -393,6 +456,38 @@ impl UnitScene {
         }
     }
 
+    /// Outlines (closed, just above the ground) of the planned footholds not yet stood on: a
+    /// foothold the plan repeats, or where a foot already stands, is drawn once or not at all.
+    fn planned_outlines(&self, c: &RobotColumns, v: &dyn Fn(usize) -> f64) -> Vec<Vec<[f64; 3]>> {
+        let near = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]) < 1e-3;
+        let standing: Vec<[f64; 2]> = c
+            .feet
+            .iter()
+            .map(|f| [v(f[0]), v(f[1]), v(f[2])])
+            .filter(|f| f[2].abs() < 1e-3)
+            .map(|f| [f[0], f[1]])
+            .collect();
+        let mut drawn: Vec<[f64; 2]> = Vec::new();
+        for &[x, y] in &c.plan {
+            let at = [v(x), v(y)];
+            let seen = drawn.iter().chain(&standing).any(|&p| near(p, at));
+            if at.iter().all(|c| c.is_finite()) && !seen {
+                drawn.push(at);
+            }
+        }
+        drawn
+            .iter()
+            .map(|&[x, y]| {
+                let corners = self.sole_corners([x, y, 0.0]);
+                corners
+                    .iter()
+                    .chain(corners.first())
+                    .map(|&(cx, cy)| [cx, cy, 0.003])
+                    .collect()
+            })
+            .collect()
+    }
+
     /// The corners of a sole on the ground plane, counter-clockwise.
     fn sole_corners(&self, [x, y, _]: [f64; 3]) -> [(f64, f64); 4] {
         let (heel, toe) = self.foot;
@@ -412,13 +507,7 @@ impl UnitScene {
         b: &StateBatch,
         r: usize,
     ) -> Vec<Shape> {
-        let v = |i: usize| {
-            b.values
-                .get(i)
-                .and_then(|col| col.get(r))
-                .copied()
-                .unwrap_or(0.0)
-        };
+        let v = |i: usize| cell(b, r, i);
         let xyz = |[x, y, z]: [usize; 3]| [v(x), v(y), v(z)];
         let com = xyz(c.com);
         let mut balls = Vec::new();
@@ -510,8 +599,10 @@ impl UnitScene {
             })
             .collect();
         let swing = vec![self.trail.swing.iter().copied().collect()];
+        let planned = self.planned_outlines(c, &v);
         vec![
             Shape::Boxes("footprints", footprints),
+            Shape::Lines("planned", planned, PLAN_RGB),
             Shape::Lines("swing_path", swing, SWING_RGB),
             Shape::Boxes("feet", soles),
             Shape::Lines("support", vec![polygon], BAND_RGB),
@@ -521,6 +612,106 @@ impl UnitScene {
             Shape::Balls("points", points),
             Shape::Arrows("push", arrows, PUSH_RGB),
         ]
+    }
+}
+
+/// Column `i` of row `r` (0 where the batch has no such cell: drawing never fails).
+fn cell(b: &StateBatch, r: usize, i: usize) -> f64 {
+    b.values
+        .get(i)
+        .and_then(|col| col.get(r))
+        .copied()
+        .unwrap_or(0.0)
+}
+
+/// The robot's frames at row `r`: the pelvis (the URDF's root, upright, midway between the
+/// hips the engine's kinematics puts over the ankles), each leg joint's child link by its angle,
+/// and the frame the camera follows (the COM over the ground).
+fn robot_frames(
+    c: &RobotColumns,
+    joints: &[(LegJoint, usize)],
+    follow: &str,
+    b: &StateBatch,
+    r: usize,
+) -> Vec<Frame> {
+    let v = |i: usize| cell(b, r, i);
+    let com = c.com.map(v);
+    let mut pelvis = [0.0; 3];
+    let leg = |side: usize| {
+        let ankle = c.feet[side].map(v);
+        let hip_to_ankle = joints
+            .iter()
+            .filter(|(j, _)| j.output.starts_with(&format!("joint.{}.", LEGS[side])))
+            .fold(None::<Chain>, |chain, (j, col)| {
+                Some(chain.unwrap_or_default().then(j.origin, j.axis, v(*col)))
+            });
+        hip_to_ankle.map(|chain| {
+            // The chain runs from the pelvis: the ankle minus it is the pelvis.
+            [0, 1, 2].map(|i| ankle[i] - chain.at[i])
+        })
+    };
+    if let (Some(l), Some(rt)) = (leg(0), leg(1)) {
+        pelvis = [0, 1, 2].map(|i| 0.5 * (l[i] + rt[i]));
+    }
+    let mut frames = vec![
+        Frame {
+            parent: None,
+            child: follow.to_string(),
+            translation: [com[0], com[1], 0.0],
+            axis: [0.0, 0.0, 1.0],
+            angle: 0.0,
+        },
+        Frame {
+            parent: None,
+            child: ROOT_LINK.to_string(),
+            translation: pelvis,
+            axis: [0.0, 0.0, 1.0],
+            angle: 0.0,
+        },
+    ];
+    frames.extend(joints.iter().map(|(j, col)| Frame {
+        parent: Some(j.parent.clone()),
+        child: j.child.clone(),
+        translation: j.origin,
+        axis: j.axis,
+        angle: v(*col),
+    }));
+    frames
+}
+
+/// A kinematic chain's end in its base frame: rotation (row-major) and position.
+#[derive(Debug, Clone, Copy)]
+struct Chain {
+    rot: [[f64; 3]; 3],
+    at: [f64; 3],
+}
+
+impl Default for Chain {
+    fn default() -> Self {
+        Self {
+            rot: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            at: [0.0; 3],
+        }
+    }
+}
+
+impl Chain {
+    /// The chain extended by a joint at `origin` (in the current end frame) turning `angle`
+    /// about `axis` (Rodrigues' formula).
+    fn then(self, origin: [f64; 3], axis: [f64; 3], angle: f64) -> Self {
+        let at =
+            [0, 1, 2].map(|i| self.at[i] + (0..3).map(|k| self.rot[i][k] * origin[k]).sum::<f64>());
+        let (s, c) = angle.sin_cos();
+        let [x, y, z] = axis;
+        let t = 1.0 - c;
+        let r = [
+            [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
+            [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
+            [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
+        ];
+        let rot =
+            [0, 1, 2].map(|i| [0, 1, 2].map(|j| (0..3).map(|k| self.rot[i][k] * r[k][j]).sum()));
+        Self { rot, at }
     }
 }
 
@@ -851,6 +1042,108 @@ mod tests {
             vec![(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
         );
         assert_eq!(convex_hull(&[(0.0, 0.0)]), vec![(0.0, 0.0)]);
+    }
+
+    /// The frames a robot's URDF is posed by, chained from the pelvis through each leg's five
+    /// joints (the URDF's axes and signs), put each foot where the engine's own forward
+    /// kinematics ([`LegGeometry::forward`]) does; the follow frame sits under the COM.
+    #[test]
+    fn the_urdf_frames_chain_to_the_engines_forward_kinematics() {
+        let p = Params::default();
+        let config = EngineConfig::default();
+        let leg = LegGeometry {
+            thigh: p.l_thigh,
+            shin: p.l_shin,
+            knee_max: 3.0,
+            roll_max: 1.5,
+        };
+        let pelvis = [0.31, -0.02, 0.52];
+        let angles = [
+            [0.08, 0.3, 0.7, -0.4, -0.08],
+            [-0.05, -0.2, 0.4, -0.2, 0.05],
+        ];
+        let mut signals = Vec::new();
+        let mut values = Vec::new();
+        let mut push = |name: String, v: f64| {
+            signals.push(Signal::new(name, ""));
+            values.push(vec![v]);
+        };
+        for (a, v) in ["x", "y", "z"].iter().zip([0.3, 0.01, 0.5]) {
+            push(format!("com.{a}"), v);
+        }
+        for (side, name) in LEGS.iter().enumerate() {
+            let [roll, pitch, knee, ankle_pitch, ankle_roll] = angles[side];
+            let j = LegJoints {
+                hip_roll: roll,
+                hip_pitch: pitch,
+                knee,
+                ankle_pitch,
+                ankle_roll,
+            };
+            let side_y = if side == 0 { 1.0 } else { -1.0 };
+            let d = leg.forward(&j);
+            let hip = [pelvis[0], pelvis[1] + side_y * config.hip_offset, pelvis[2]];
+            for (i, a) in ["x", "y", "z"].iter().enumerate() {
+                push(format!("foot.{name}.{a}"), hip[i] + d[i]);
+            }
+            for (jn, v) in ["hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll"]
+                .iter()
+                .zip(angles[side])
+            {
+                push(format!("joint.{name}.{jn}"), v);
+            }
+        }
+        let b = StateBatch {
+            run: "r".into(),
+            unit: "engine".into(),
+            seq: 0,
+            signals,
+            time: vec![0.0],
+            values,
+        };
+        let mut scene = UnitScene::new(&b, None).expect("a robot");
+        let shapes = scene.shapes(&b, 0);
+        let Some(Shape::Frames(_, frames)) = shapes.last() else {
+            panic!("no frames: {shapes:?}");
+        };
+        let by_child = |c: &str| frames.iter().find(|f| f.child == c).expect(c);
+        let root = by_child(ROOT_LINK);
+        for (k, want) in pelvis.iter().enumerate() {
+            assert!((root.translation[k] - want).abs() < 1e-12, "{root:?}");
+        }
+        let follow = by_child("r/engine/follow");
+        assert_eq!(follow.translation, [0.3, 0.01, 0.0]);
+        for (side, name) in LEGS.iter().enumerate() {
+            // Walk up from the foot to the pelvis, then chain down.
+            let mut path = Vec::new();
+            let mut link = format!("{name}_foot");
+            while link != ROOT_LINK {
+                let f = by_child(&link);
+                path.push(f);
+                link = f.parent.clone().expect("a parent link");
+            }
+            let chain = path.iter().rev().fold(Chain::default(), |c, f| {
+                c.then(f.translation, f.axis, f.angle)
+            });
+            let foot: Vec<f64> = ["x", "y", "z"]
+                .iter()
+                .map(|a| {
+                    let c = b
+                        .signals
+                        .iter()
+                        .position(|s| s.name == format!("foot.{name}.{a}"));
+                    b.values[c.expect("foot")][0]
+                })
+                .collect();
+            for k in 0..3 {
+                assert!(
+                    (root.translation[k] + chain.at[k] - foot[k]).abs() < 1e-12,
+                    "{name} axis {k}: {:?} vs {foot:?}",
+                    chain.at
+                );
+            }
+            assert_eq!(path.len(), 5, "{side}");
+        }
     }
 
     #[test]

@@ -4,7 +4,7 @@
 use std::fs::{File, OpenOptions};
 use std::io::ErrorKind;
 use std::path::{Path, PathBuf};
-use std::sync::{mpsc, Arc, Mutex};
+use std::sync::{mpsc, Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 
 use super::format::{Event, RunParams, StateBatch};
@@ -73,6 +73,77 @@ impl Destination for SinkOut<'_> {
 
 /// Messages queued per sink thread before the sender waits (back-pressure).
 const SINK_QUEUE: usize = 16;
+/// Bytes of batches queued per sink thread before the sender waits: a few huge batches (a
+/// hostile peer's, or a whole study's) hold at most this much behind a slow file, not
+/// the 16 queued messages times their size. One batch larger than this still passes, alone.
+pub const SINK_QUEUE_BYTES: usize = 64 << 20;
+
+/// The memory a batch holds: its samples and its signal names.
+fn batch_bytes(b: &StateBatch) -> usize {
+    let names: usize = b
+        .signals
+        .iter()
+        .map(|s| s.name.len() + s.si_unit.len())
+        .sum();
+    b.len() * (b.values.len() + 1) * std::mem::size_of::<f64>() + names
+}
+
+/// Bytes queued to one sink thread (`None` once the thread has ended), and the sender waiting
+/// for room.
+struct Queued {
+    bytes: Mutex<Option<usize>>,
+    room: Condvar,
+}
+
+impl Queued {
+    fn new() -> Self {
+        Self {
+            bytes: Mutex::new(Some(0)),
+            room: Condvar::new(),
+        }
+    }
+
+    /// Waits until `n` more bytes fit (or nothing is queued, or the thread has ended: the send
+    /// then fails), then counts them.
+    fn reserve(&self, n: usize) {
+        let Ok(mut bytes) = self.bytes.lock() else {
+            return;
+        };
+        while let Some(b) = *bytes {
+            if b == 0 || b + n <= SINK_QUEUE_BYTES {
+                *bytes = Some(b + n);
+                return;
+            }
+            bytes = match self.room.wait(bytes) {
+                Ok(b) => b,
+                Err(_) => return,
+            };
+        }
+    }
+
+    /// Counts `n` bytes written out (or dropped), waking the sender.
+    fn release(&self, n: usize) {
+        if let Ok(mut bytes) = self.bytes.lock() {
+            if let Some(b) = bytes.as_mut() {
+                *b = b.saturating_sub(n);
+            }
+        }
+        self.room.notify_all();
+    }
+}
+
+/// Held by a sink thread: however it ends (finished, or a panic in a sink), a sender waiting
+/// for room stops waiting.
+struct EndsQueue(Arc<Queued>);
+
+impl Drop for EndsQueue {
+    fn drop(&mut self) {
+        if let Ok(mut bytes) = self.0.bytes.lock() {
+            *bytes = None;
+        }
+        self.0.room.notify_all();
+    }
+}
 
 enum Cmd {
     Params(Arc<RunParams>),
@@ -86,6 +157,7 @@ enum Cmd {
 /// the feeder only once its queue is full.
 struct Worker {
     tx: Option<mpsc::SyncSender<Cmd>>,
+    queued: Arc<Queued>,
     error: Arc<Mutex<Option<TelemetryError>>>,
     thread: Option<JoinHandle<()>>,
     finished: bool,
@@ -96,11 +168,17 @@ impl Worker {
         let (tx, rx) = mpsc::sync_channel::<Cmd>(SINK_QUEUE);
         let error = Arc::new(Mutex::new(None));
         let slot = Arc::clone(&error);
+        let queued = Arc::new(Queued::new());
+        let written = EndsQueue(Arc::clone(&queued));
         let thread = std::thread::Builder::new()
             .name("ipm-sink".into())
             .spawn(move || {
                 let mut failed = false;
                 for cmd in rx {
+                    let bytes = match &cmd {
+                        Cmd::State(b) => batch_bytes(b),
+                        _ => 0,
+                    };
                     let r = match cmd {
                         Cmd::Finish(reply) => {
                             let _ = reply.send(sink.finish());
@@ -113,6 +191,9 @@ impl Worker {
                         Cmd::Event(e) => sink.event(&e),
                         Cmd::Checkpoint => sink.checkpoint(),
                     };
+                    if bytes > 0 {
+                        written.0.release(bytes);
+                    }
                     if let Err(e) = r {
                         failed = true;
                         if let Ok(mut s) = slot.lock() {
@@ -124,6 +205,7 @@ impl Worker {
             .ok();
         Self {
             tx: Some(tx).filter(|_| thread.is_some()),
+            queued,
             error,
             thread,
             finished: false,
@@ -142,10 +224,13 @@ impl Worker {
         if let Some(e) = self.error.lock().ok().and_then(|mut s| s.take()) {
             return Err(e);
         }
-        match &self.tx {
-            Some(tx) => tx.send(cmd).map_err(|_| Self::gone()),
-            None => Err(Self::gone()),
+        let Some(tx) = &self.tx else {
+            return Err(Self::gone());
+        };
+        if let Cmd::State(b) = &cmd {
+            self.queued.reserve(batch_bytes(b));
         }
+        tx.send(cmd).map_err(|_| Self::gone())
     }
 
     fn finish(&mut self) -> Result<PathBuf, TelemetryError> {
@@ -337,6 +422,7 @@ pub fn create_new_file(path: &Path) -> Result<(File, PathBuf), TelemetryError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::telemetry::format::Signal;
 
     /// Fails every batch after the first `ok` ones.
     struct Flaky {
@@ -410,5 +496,87 @@ mod tests {
             "the healthy sink saw every batch"
         );
         assert_eq!(*bad.lock().unwrap(), 3, "the failed sink is fed no more");
+    }
+
+    /// Takes a batch only when the test opens its gate; counts what it took.
+    struct Gated {
+        gate: mpsc::Receiver<()>,
+        took: Arc<Mutex<usize>>,
+    }
+
+    impl Sink for Gated {
+        fn params(&mut self, _: &RunParams) -> Result<(), TelemetryError> {
+            Ok(())
+        }
+        fn state(&mut self, _: &StateBatch) -> Result<(), TelemetryError> {
+            let _ = self.gate.recv();
+            *self.took.lock().map_err(|_| Worker::gone())? += 1;
+            Ok(())
+        }
+        fn event(&mut self, _: &Event) -> Result<(), TelemetryError> {
+            Ok(())
+        }
+        fn checkpoint(&mut self) -> Result<(), TelemetryError> {
+            Ok(())
+        }
+        fn finish(&mut self) -> Result<PathBuf, TelemetryError> {
+            Ok("gated".into())
+        }
+    }
+
+    /// Behind a stalled file, big batches queue up to [`SINK_QUEUE_BYTES`], not
+    /// [`SINK_QUEUE`] of them: the feeder waits for room instead.
+    #[test]
+    fn a_stalled_sink_holds_its_byte_budget_of_batches_not_its_message_count() {
+        let (open, gate) = mpsc::channel();
+        let took = Arc::new(Mutex::new(0));
+        let mut sinks = Sinks::new();
+        sinks.push(Box::new(Gated {
+            gate,
+            took: Arc::clone(&took),
+        }));
+        // 40 MB each (one column and the time of 2.5 M samples): two do not fit.
+        let n = 2_500_000;
+        let big = Arc::new(StateBatch {
+            time: vec![0.0; n],
+            values: vec![vec![0.0; n]],
+            signals: vec![Signal::new("x", "")],
+            ..batch()
+        });
+        assert!(2 * batch_bytes(&big) > SINK_QUEUE_BYTES && batch_bytes(&big) < SINK_QUEUE_BYTES);
+        let sent = Arc::new(Mutex::new(0));
+        let feeder = {
+            let sent = Arc::clone(&sent);
+            let big = Arc::clone(&big);
+            std::thread::spawn(move || {
+                for _ in 0..3 {
+                    sinks.state_shared(Arc::clone(&big)).expect("queued");
+                    *sent.lock().unwrap() += 1;
+                }
+                sinks
+            })
+        };
+        let settled = |want: usize| {
+            let start = std::time::Instant::now();
+            while *sent.lock().unwrap() != want && start.elapsed().as_secs() < 10 {
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+            // Held: the count stays where it is.
+            std::thread::sleep(std::time::Duration::from_millis(200));
+            *sent.lock().unwrap()
+        };
+        assert_eq!(
+            settled(1),
+            1,
+            "the second batch waits for room behind the first"
+        );
+        open.send(()).unwrap();
+        assert_eq!(settled(2), 2, "one written: room for one more");
+        open.send(()).unwrap();
+        open.send(()).unwrap();
+        let mut sinks = feeder.join().expect("feeder");
+        assert_eq!(*sent.lock().unwrap(), 3);
+        sinks.finish_all().expect("finish");
+        assert_eq!(*took.lock().unwrap(), 3);
     }
 }

@@ -160,18 +160,27 @@ def encode_state(run, unit, seq, signals, times, values):
     return bytes(out)
 
 
+def _varint(data, at):
+    v, shift = 0, 0
+    while True:
+        b = data[at]
+        at += 1
+        v |= (b & 0x7F) << shift
+        shift += 7
+        if b < 0x80:
+            return v, at
+
+
 def decode_flat_protobuf(data):
-    """The doubles of a flat protobuf message (field 1 = time, then the group's fields)."""
+    """The doubles of a flat protobuf message (field 1 = time, then the group's fields), and for a
+    message of a shared channel the unit's name (a string in the last field) after them."""
     out, at = [], 0
     while at < len(data):
-        key, shift = 0, 0
-        while True:
-            b = data[at]
-            at += 1
-            key |= (b & 0x7F) << shift
-            shift += 7
-            if b < 0x80:
-                break
+        key, at = _varint(data, at)
+        if key & 7 == 2 and key >> 3 == len(out) + 1:
+            n, at = _varint(data, at)
+            assert at + n == len(data), "the unit is the last field"
+            return out + [data[at:at + n].decode()]
         assert key & 7 == 1 and key >> 3 == len(out) + 1, f"field {key >> 3} wire type {key & 7}"
         out.append(struct.unpack_from("<d", data, at)[0])
         at += 8
@@ -207,11 +216,22 @@ def _decode_mcap_message(schema, channel, data):
                     "texts": [(t.text, xyz(t.pose.position)) for t in e.texts],
                     "cubes": [(xyz(c.pose.position), xyz(c.size)) for c in e.cubes],
                     "arrows": [(xyz(a.pose.position), a.shaft_length + a.head_length) for a in e.arrows]}
+        if schema.name == "foxglove.FrameTransforms":
+            t = msg.transforms[0].timestamp
+            return {"time": t.seconds + t.nanos * 1e-9,
+                    "transforms": [(f.parent_frame_id, f.child_frame_id, (f.translation.x, f.translation.y, f.translation.z),
+                                    (f.rotation.x, f.rotation.y, f.rotation.z, f.rotation.w)) for f in msg.transforms]}
         return {"time": msg.timestamp.seconds + msg.timestamp.nanos * 1e-9, "level": msg.level,
                 "message": msg.message, "name": msg.name}
     if channel.message_encoding == "protobuf":
         names = json.loads(channel.metadata["signals"])
         values = decode_flat_protobuf(data)
+        if channel.metadata.get("unit") == "units":
+            # A channel many units share (a study's grid beyond its first 1000 units): the last
+            # field names the unit.
+            *values, unit = values
+            assert len(values) == len(names) + 1, channel.topic
+            return {"time": values[0], **dict(zip(names, values[1:])), "unit": unit}
         assert len(values) == len(names) + 1, channel.topic
         return {"time": values[0], **dict(zip(names, values[1:]))}
     return json.loads(data)
@@ -235,8 +255,8 @@ def mcap_samples(path, seeking=True):
     for schema, channel, message in _iter_mcap(path, seeking):
         if channel.message_encoding != "protobuf" or "/state/" not in channel.topic:
             continue
-        key = (channel.metadata["run"], channel.metadata["unit"])
         row = _decode_mcap_message(schema, channel, message.data)
+        key = (channel.metadata["run"], row.pop("unit", None) or channel.metadata["unit"])
         assert message.log_time == message.publish_time, channel.topic
         groups.setdefault(key, {}).setdefault(channel.topic, []).append(row)
     out = {}

@@ -229,6 +229,46 @@ def test_a_recording_of_many_units_falls_back_to_reruns_automatic_layout(tmp_pat
     assert auto == [[[True]]], auto
 
 
+def test_a_whole_study_grid_fits_one_mcap_file_on_shared_channels(tmp_path):
+    """1771 units recorded into one MCAP file (7 channels each would pass MCAP's 65535): the
+    first 1000 get channels of their own, the rest share one per signal group
+    (`ipm/<run>/units/state/<group>`, the unit the message's last field), every sample is there
+    (the `com` channels' message counts add up to the samples the study recorded), and the
+    protobuf runtime decodes the shared messages from their schema as our reader does."""
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    out = tmp_path / "grid.mcap"
+    r = th.run_ipm(["study", "--models", "lipm", "--strategies", "ankle", "--x0-step", "0.0025", "--record-runs",
+                    "grid", "--mcap", out, "--out", tmp_path / "study", "--quiet"])
+    recorded = int(r.stdout.split("recorded ")[1].split(" samples")[0])
+    with open(out, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        channels = summary.channels.values()
+        own = {c.metadata["unit"] for c in channels if "/state/" in c.topic and c.metadata["unit"] != "units"}
+        shared = [c for c in channels if c.metadata.get("unit") == "units"]
+        assert len(own) == 1000, len(own)
+        assert {c.topic.rsplit("/", 1)[1] for c in shared if "/state/" in c.topic} >= {"com", "main"}
+        assert len(summary.channels) < 65535
+        counts = summary.statistics.channel_message_counts
+        com = [c.id for c in channels if c.topic.endswith("/state/com")]
+        assert sum(counts[i] for i in com) == recorded
+        shared_com = next(c for c in shared if c.topic.endswith("/state/com"))
+        decoder = DecoderFactory().decoder_for("protobuf", summary.schemas[shared_com.schema_id])
+        units = set()
+        for n, (schema, channel, message) in enumerate(reader.iter_messages(topics=[shared_com.topic])):
+            mine = th._decode_mcap_message(schema, channel, message.data)
+            theirs = decoder(message.data)
+            fields = [f.name for f in theirs.DESCRIPTOR.fields]
+            assert [getattr(theirs, f) for f in fields] == [mine["time"], *[mine[s] for s in json.loads(
+                channel.metadata["signals"])], mine["unit"]]
+            units.add(mine["unit"])
+            if n == 3000:
+                break
+    assert len(units) > 5 and not units & own, "shared units are other units than those with channels"
+
+
 def test_zenoh_subscriber_decodes_the_ipm_publisher(tmp_path):
     port = th.free_port()
     with th.zenoh_listener(port) as got:

@@ -74,8 +74,8 @@ def test_the_walking_recording_holds_every_part_of_the_robot_scene_every_10_ms(m
     base = "/world/walking/engine"
     # 8 s at one pose per 10 ms.
     poses = 800
-    for part in ("footprints", "swing_path", "feet", "support", "body/links", "body/joints", "body/torso", "points",
-                 "push"):
+    for part in ("footprints", "planned", "swing_path", "feet", "support", "body/links", "body/joints",
+                 "body/torso", "points", "push"):
         assert counts.get(f"{base}/{part}") == poses, (part, counts.get(f"{base}/{part}"))
     assert counts.get("/events/walking/engine", 0) >= 4, "push start/end and footsteps"
     plots = [e for e in counts if e.startswith("/plots/walking/engine/")]
@@ -117,6 +117,159 @@ def test_the_robots_joints_are_the_engines_kinematics_of_its_joint_outputs(main_
                 assert knee == pytest.approx([hip[i] + thigh_v[i] for i in range(3)], abs=1e-6)
                 checked += 1
     assert checked >= 2 * 800
+
+
+def test_every_placed_footstep_is_where_the_plan_said_and_the_plan_is_drawn(main_job):
+    """The engine's planned footholds (`plan.next`, `plan.second`, `plan.third`) against where its feet land: each landing is
+    on the foothold `plan.next` named just before it (the plan is re-aimed by a recovery step, never
+    after touch-down), and the recording's planned outlines are centred on them (those not
+    under a foot)."""
+    samples = th.mcap_samples(main_job / "walking" / "push_recovery.mcap")[("walking", "engine")]
+    landings = 0
+    for before, after in zip(samples, samples[1:]):
+        if before["swing.z"] > 1e-9 and after["swing.z"] <= 1e-9:
+            # Touch-down; `swing.*` holds the foot that swung last: the one that just landed.
+            landed = (after["swing.x"], after["swing.y"])
+            assert landed == pytest.approx((before["plan.next.x"], before["plan.next.y"]), abs=1e-6), before["time"]
+            landings += 1
+    assert landings >= 10, landings
+    # Three footholds ahead while walking (from the first step to before the push), each a step
+    # apart.
+    walking = [s for s in samples if 1.0 <= s["time"] < 2.5]
+    assert walking
+    for s in walking[::50]:
+        ahead = [(s[f"plan.{k}.x"], s[f"plan.{k}.y"]) for k in ("next", "second", "third")]
+        for a, b in zip(ahead, ahead[1:]):
+            assert 0.05 < math.dist(a, b) < 0.4, (s["time"], ahead)
+    drawn = 0
+    by_time = {round(s["time"], 9): s for s in samples}
+    for c in chunks(main_job / "walking" / "push_recovery.rrd"):
+        if c.entity_path != "/world/walking/engine/planned":
+            continue
+        batch = c.to_record_batch()
+        cols = {f.name: batch.column(f.name).to_pylist() for f in batch.schema}
+        for t, strips in zip(cols["sim_time"], cols["LineStrips3D:strips"]):
+            s = by_time[round(t.total_seconds() if hasattr(t, "total_seconds") else t / 1e9, 9)]
+            plan = [(s[f"plan.{k}.x"], s[f"plan.{k}.y"]) for k in ("next", "second", "third")]
+            for strip in strips or []:
+                centre = (sum(p[0] for p in strip[:4]) / 4, sum(p[1] for p in strip[:4]) / 4)
+                # The sole's centre sits ahead of the ankle by half of toe + heel.
+                assert any(abs(centre[1] - y) < 1e-6 and abs(centre[0] - x) < 0.1 for x, y in plan), (t, centre)
+                drawn += 1
+    assert drawn > 800, drawn
+
+
+def test_an_mcap_recording_views_as_its_rrd_does(main_job, tmp_path):
+    """`ipm view FILE.mcap --save OUT.rrd`: the MCAP file read back into a Rerun recording holds
+    the same entities with the same rows as the .rrd recorded beside it."""
+    out = tmp_path / "from_mcap.rrd"
+    env = dict(os.environ, IPM_RERUN=rerun_exe())
+    r = run_view([main_job / "walking" / "push_recovery.mcap", "--save", out], env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    direct, direct_static = rows_per_entity(main_job / "walking" / "push_recovery.rrd")
+    viewed, viewed_static = rows_per_entity(out)
+    # `ipm view` also loads the robot.urdf beside the file (its own test below).
+    urdf = {e for e in viewed_static if e.startswith(("/ipm_walker", "/tf_static"))}
+    assert urdf, "the URDF beside the recording is loaded"
+    assert viewed == direct
+    assert viewed_static - urdf == direct_static
+    bad = tmp_path / "bad.mcap"
+    bad.write_text("not a recording")
+    r = run_view([bad, "--save", tmp_path / "bad.rrd"])
+    assert r.returncode != 0 and "not an MCAP file" in r.stderr, r.stderr
+    assert not (tmp_path / "bad.rrd").exists(), "a refused input leaves no output"
+
+
+def axis_angle_matrix(axis, angle):
+    x, y, z = axis
+    c, s = math.cos(angle), math.sin(angle)
+    t = 1 - c
+    return [[c + x * x * t, x * y * t - z * s, x * z * t + y * s],
+            [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
+            [z * x * t - y * s, z * y * t + x * s, c + z * z * t]]
+
+
+def test_view_loads_the_urdf_with_rerun_and_the_recorded_frames_pose_it_as_the_engine(main_job, tmp_path):
+    """`ipm view push_recovery.rrd` loads robot.urdf beside it with Rerun's own URDF loader into
+    the same recording: the URDF's links are drawn (`/ipm_walker/visual_geometries`), and the
+    recording's link frames (pelvis, then each joint's Transform3D from its parent link) chained
+    from the pelvis put each foot link where the engine's foot outputs are."""
+    out = tmp_path / "with_robot.rrd"
+    r = run_view([main_job / "walking" / "push_recovery.rrd", "--save", out], env=dict(os.environ, IPM_RERUN=rerun_exe()),
+                 timeout=120)
+    assert r.returncode == 0, r.stderr
+    _, static = rows_per_entity(out)
+    links = {e.split("/")[3] for e in static if e.startswith("/ipm_walker/visual_geometries/")}
+    assert {"pelvis", "torso", "left_thigh", "right_shin", "left_foot", "right_foot"} <= links, links
+    frames = {}  # child frame -> {time: (parent, translation, axis, angle)}
+    for c in chunks(out):
+        if not c.entity_path.startswith("/world/walking/engine/frames/") or c.is_static:
+            continue
+        batch = c.to_record_batch()
+        cols = {f.name: batch.column(f.name).to_pylist() for f in batch.schema}
+        rows = zip(cols["sim_time"], cols["Transform3D:translation"], cols["Transform3D:rotation_axis_angle"],
+                   cols["Transform3D:parent_frame"], cols["Transform3D:child_frame"])
+        for t, tr, rot, parent, child in rows:
+            t = round(t.total_seconds() if hasattr(t, "total_seconds") else t / 1e9, 9)
+            rot = rot[0]
+            angle = rot["angle"] if not isinstance(rot["angle"], dict) else next(iter(rot["angle"].values()))
+            frames.setdefault(child[0], {})[t] = (parent[0], tr[0], rot["axis"], angle)
+    assert len(frames["pelvis"]) == 800 and "walking/engine/follow" in frames, sorted(frames)
+    samples = {round(s["time"], 9): s for s in th.mcap_samples(main_job / "walking" / "push_recovery.mcap")[("walking", "engine")]}
+    checked = 0
+    for t in sorted(frames["pelvis"])[::20]:
+        s = samples[t]
+        for leg in ("left", "right"):
+            link, chain = f"{leg}_foot", []
+            while link != "pelvis":
+                parent, tr, axis, angle = frames[link][t]
+                chain.append((tr, axis, angle))
+                link = parent
+            rot = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
+            at = list(frames["pelvis"][t][1])
+            for tr, axis, angle in reversed(chain):
+                at = [at[i] + sum(rot[i][k] * tr[k] for k in range(3)) for i in range(3)]
+                m = axis_angle_matrix(axis, angle)
+                rot = [[sum(rot[i][k] * m[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+            foot = [s[f"foot.{leg}.{a}"] for a in "xyz"]
+            assert at == pytest.approx(foot, abs=1e-5), (t, leg)
+            checked += 1
+        follow = frames["walking/engine/follow"][t][1]
+        assert follow[:2] == pytest.approx([s["com.x"], s["com.y"]], abs=1e-6) and follow[2] == 0
+    assert checked >= 80
+
+
+def quat_matrix(q):
+    x, y, z, w = q
+    return [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+
+
+def test_foxglove_frame_transforms_pose_the_urdf_as_the_engine(main_job):
+    """The MCAP's `ipm/walking/engine/tf` (foxglove.FrameTransforms, what Foxglove's 3D panel
+    poses robot.urdf by): from the scene's `world` frame to the pelvis and down each leg's link
+    frames, the foot links sit where the engine's foot outputs are."""
+    mcap = main_job / "walking" / "push_recovery.mcap"
+    tfs = [m for topic, m, _, _ in th.mcap_messages(mcap) if topic == "ipm/walking/engine/tf"]
+    assert len(tfs) == 800, len(tfs)
+    samples = {round(s["time"], 9): s for s in th.mcap_samples(mcap)[("walking", "engine")]}
+    for m in tfs[::40]:
+        s = samples[round(m["time"], 9)]
+        by_child = {child: (parent, xyz, q) for parent, child, xyz, q in m["transforms"]}
+        assert by_child["pelvis"][0] == "world"
+        for leg in ("left", "right"):
+            chain, link = [], f"{leg}_foot"
+            while link != "world":
+                parent, xyz, q = by_child[link]
+                chain.append((xyz, q))
+                link = parent
+            rot, at = [[1, 0, 0], [0, 1, 0], [0, 0, 1]], [0.0, 0.0, 0.0]
+            for xyz, q in reversed(chain):
+                at = [at[i] + sum(rot[i][k] * xyz[k] for k in range(3)) for i in range(3)]
+                m3 = quat_matrix(q)
+                rot = [[sum(rot[i][k] * m3[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+            assert at == pytest.approx([s[f"foot.{leg}.{a}"] for a in "xyz"], abs=1e-9), (m["time"], leg)
 
 
 def test_every_study_unit_shows_its_model_in_3d(main_job):

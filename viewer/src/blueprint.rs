@@ -6,13 +6,17 @@
 //! walking robot), the events
 //! (`/events/<run>/<unit>`) and the parameters (`/params/<run>/<unit>`); right, one time series
 //! view per signal group (`/plots/<run>/<unit>/<group>`), the groups in stream order. The
-//! entity paths are those [`crate::rrd`] writes.
+//! entity paths are those [`crate::rrd`] writes. A walking robot's 3D view looks from the frame
+//! that follows it (its COM over the ground), so the robot stays in view as it walks.
 
 use re_sdk::blueprint::{
     Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial3DView, Tabs,
     TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 use re_sdk_types::blueprint::components::PanelState;
+
+use crate::scene3d;
+use ipm::engine::urdf::ROBOT_NAME;
 
 /// Units beyond which the layout is Rerun's own (views chosen from the entity tree): the
 /// viewer slows down with thousands of views (a study's whole grid).
@@ -32,6 +36,8 @@ pub struct UnitView {
     pub groups: Vec<String>,
     /// Whether the unit has a 3D pendulum (it streams `com.x` and `com.z`).
     pub world: bool,
+    /// For a walking robot, the frame its camera follows ([`ipm::telemetry::scene::follow_frame`]).
+    pub follow: Option<String>,
 }
 
 impl UnitView {
@@ -39,11 +45,19 @@ impl UnitView {
         let base = |root: &str| format!("/{root}/{}/{}", self.run, self.unit);
         let mut left: Vec<ContainerLike> = Vec::new();
         if self.world {
-            left.push(
-                Spatial3DView::new("scene")
-                    .with_origin(base("world"))
-                    .into(),
-            );
+            let view = match &self.follow {
+                // The view looks from the frame that follows the robot, so the world moves past
+                // it; it shows the unit's scene and the robot's URDF geometry, which `ipm view`
+                // loads with Rerun's URDF loader.
+                Some(frame) => Spatial3DView::new("scene")
+                    .with_origin(scene3d::frame_entity(&base("world"), frame))
+                    .with_contents([
+                        format!("{}/**", base("world")),
+                        format!("/{ROBOT_NAME}/visual_geometries/**"),
+                    ]),
+                None => Spatial3DView::new("scene").with_origin(base("world")),
+            };
+            left.push(view.into());
         }
         left.push(
             TextLogView::new("events")

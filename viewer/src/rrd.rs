@@ -28,7 +28,7 @@ use re_sdk_types::components::TextLogLevel;
 use crate::blueprint::{recording_layout, UnitView, MAX_UNIT_TABS};
 use crate::scene3d;
 use ipm::telemetry::format::{signal_groups, Event, EventKind, RunParams, StateBatch};
-use ipm::telemetry::scene::{pose_rows, UnitScene};
+use ipm::telemetry::scene::{follow_frame, pose_rows, Shape, UnitScene};
 use ipm::telemetry::sink::{create_new_file, Sink};
 use ipm::telemetry::TelemetryError;
 
@@ -55,6 +55,8 @@ pub struct RrdSink {
     units: Vec<UnitView>,
     /// How many of `units` the last layout sent covers.
     laid_out: usize,
+    /// The robot unit whose link frames this recording holds (the first one).
+    frames_owner: Option<(String, String)>,
 }
 
 /// Where a live Rerun viewer listens by default (`rerun` started on this machine).
@@ -84,6 +86,7 @@ impl RrdSink {
             live: false,
             units: Vec::new(),
             laid_out: 0,
+            frames_owner: None,
         })
     }
 
@@ -108,6 +111,7 @@ impl RrdSink {
             live: true,
             units: Vec::new(),
             laid_out: 0,
+            frames_owner: None,
         })
     }
 
@@ -147,6 +151,9 @@ impl RrdSink {
                 .map(|(g, _)| g.to_string())
                 .collect(),
             world: has("com.x") && has("com.z"),
+            // A walking robot (it streams both feet): the camera follows it.
+            follow: (has("foot.left.x") && has("foot.right.x"))
+                .then(|| follow_frame(&b.run, &b.unit)),
         });
     }
 
@@ -236,7 +243,22 @@ impl RrdSink {
             return Ok(());
         }
         let times: Vec<f64> = rows.iter().map(|&r| b.time[r]).collect();
-        let poses: Vec<_> = rows.iter().map(|&r| drawing.shapes(b, r)).collect();
+        let mut poses: Vec<_> = rows.iter().map(|&r| drawing.shapes(b, r)).collect();
+        // Link frames are named as the URDF's links: one robot of a recording owns them (two
+        // would log the same relation on two entities); every robot keeps its follow frame.
+        let has_frames = poses
+            .first()
+            .is_some_and(|p| p.iter().any(|s| matches!(s, Shape::Frames(..))));
+        if has_frames && self.frames_owner.get_or_insert_with(|| k.clone()) != &k {
+            let follow = follow_frame(&b.run, &b.unit);
+            for pose in &mut poses {
+                for shape in pose.iter_mut() {
+                    if let Shape::Frames(_, frames) = shape {
+                        frames.retain(|f| f.child == follow);
+                    }
+                }
+            }
+        }
         let rec = self.rec()?;
         scene3d::send_poses(rec, &base, &times, &poses).map_err(|e| self.err(e))
     }

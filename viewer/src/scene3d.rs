@@ -1,15 +1,20 @@
 //! A unit's 3D scene ([`ipm::telemetry::scene`]) as Rerun entities under
 //! `/world/<run>/<unit>/`: one entity per part (`foot`, `band`, `body/links`, `body/masses`,
 //! `body/flywheel`, `points`, `push`), the fixed parts static, the moving ones sent column-wise
-//! over the poses of a batch (one `send_columns` per part).
+//! over the poses of a batch (one `send_columns` per part). A walking robot's named frames (its
+//! URDF links posed by the joint angles, and the frame the camera follows) go on
+//! `/world/<run>/<unit>/frames/<frame>`, so the URDF that Rerun's loader reads (`ipm view`)
+//! moves with the engine.
 
 use re_sdk::log::TimeColumn;
-use re_sdk::{RecordingStream, SerializedComponentColumn};
-use re_sdk_types::archetypes::{Arrows3D, Boxes3D, LineStrips3D, Points3D, ViewCoordinates};
-use re_sdk_types::components::{Color, FillMode, LineStrip3D};
-use re_sdk_types::datatypes::Quaternion;
+use re_sdk::{EntityPath, RecordingStream, SerializedComponentColumn};
+use re_sdk_types::archetypes::{
+    Arrows3D, Boxes3D, CoordinateFrame, LineStrips3D, Points3D, Transform3D, ViewCoordinates,
+};
+use re_sdk_types::components::{Color, FillMode, LineStrip3D, RotationAxisAngle, TransformFrameId};
+use re_sdk_types::datatypes::{Angle, Quaternion};
 
-use ipm::telemetry::scene::{Ball, Cuboid, Shape};
+use ipm::telemetry::scene::{Ball, Cuboid, Frame, Shape};
 
 use crate::ids::TIMELINE;
 
@@ -57,8 +62,55 @@ pub fn log_fixed(
                     .with_colors(balls.iter().map(|b| color(b.rgb)))
                     .with_labels(balls.iter().map(|b| b.label)),
             )?,
-            Shape::Arrows(..) => {}
+            Shape::Arrows(..) | Shape::Frames(..) => {}
         }
+    }
+    Ok(())
+}
+
+/// The entity a frame's transform is logged on: `<base>/frames/<frame name>`, one frame per
+/// entity (a relation is logged on one entity only).
+pub fn frame_entity(base: &str, child: &str) -> String {
+    format!("{base}/frames/{child}")
+}
+
+/// Sends each frame of the poses on its own entity: a `Transform3D` per pose from its parent
+/// (the unit's entity frame when it has none) to it, and the entity's `CoordinateFrame` (what a
+/// view with that entity as origin looks from).
+fn send_frames(
+    rec: &RecordingStream,
+    base: &str,
+    index: impl Fn() -> [TimeColumn; 1],
+    rows: &[&[Frame]],
+) -> Result<(), Box<dyn std::error::Error>> {
+    let Some(first) = rows.first() else {
+        return Ok(());
+    };
+    let unit_frame = TransformFrameId::from_entity_path(&EntityPath::from(base));
+    for (k, frame) in first.iter().enumerate() {
+        let of_frame = || rows.iter().filter_map(move |r| r.get(k));
+        let n = rows.len();
+        let parent = frame
+            .parent
+            .as_deref()
+            .map_or_else(|| unit_frame.clone(), TransformFrameId::new);
+        let child = TransformFrameId::new(&frame.child);
+        let mut columns: ComponentColumns =
+            Transform3D::update_fields()
+                .with_many_translation(of_frame().map(|f| f32s(f.translation)))
+                .with_many_rotation_axis_angle(of_frame().map(|f| {
+                    RotationAxisAngle::new(f32s(f.axis), Angle::from_radians(f.angle as f32))
+                }))
+                .with_many_parent_frame(std::iter::repeat_n(parent, n))
+                .with_many_child_frame(std::iter::repeat_n(child.clone(), n))
+                .columns(vec![1; n])?
+                .collect();
+        columns.extend(
+            CoordinateFrame::update_fields()
+                .with_many_frame(std::iter::repeat_n(child, n))
+                .columns(vec![1; n])?,
+        );
+        rec.send_columns(frame_entity(base, &frame.child), index(), columns)?;
     }
     Ok(())
 }
@@ -129,6 +181,16 @@ pub fn send_poses(
                 }),
                 *rgb,
             )?,
+            Shape::Frames(..) => {
+                let rows: Vec<&[Frame]> = of_part()
+                    .map(|s| match s {
+                        Shape::Frames(_, f) => f.as_slice(),
+                        _ => &[],
+                    })
+                    .collect();
+                send_frames(rec, base, index, &rows)?;
+                continue;
+            }
         };
         rec.send_columns(format!("{base}/{}", shape.name()), index(), columns)?;
     }

@@ -13,6 +13,8 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use re_log_encoding::DecoderApp;
+
 /// The viewer version our recordings are written for: that of the `re_sdk` crate we link.
 pub const VIEWER_VERSION: &str = "0.36.3";
 
@@ -138,6 +140,23 @@ impl ViewOptions {
     }
 }
 
+/// The recording id of an `.rrd` file: that of its first recording store.
+pub fn recording_id(rrd: &Path) -> Result<String, ViewError> {
+    let err = |reason: String| ViewError::File {
+        path: rrd.to_path_buf(),
+        reason,
+    };
+    let file = std::fs::File::open(rrd).map_err(|e| err(e.to_string()))?;
+    for msg in DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
+        let msg = msg.map_err(|e| err(format!("not a Rerun recording: {e}")))?;
+        let store = msg.store_id();
+        if store.is_recording() {
+            return Ok(store.recording_id().to_string());
+        }
+    }
+    Err(err("holds no recording".into()))
+}
+
 fn check_recording(path: &Path) -> Result<(), ViewError> {
     let err = |reason: &str| ViewError::File {
         path: path.to_path_buf(),
@@ -202,6 +221,73 @@ impl Viewer {
             .stdin(Stdio::null())
             .spawn()
             .map_err(|e| self.run_error(e.to_string()))
+    }
+
+    /// A copy of `rrd` in `dir` with the robot of `urdf` in the same recording, read by Rerun's
+    /// own URDF loader: the viewer's command line loads the URDF into a file of its own
+    /// (`rerun --save`, its server bound to loopback on a free port), routes it to the
+    /// recording's id (`rerun rrd route`) and merges the two (`rerun rrd merge`). The link frames
+    /// the recording holds ([`crate::scene3d::frame_entity`]) then move the URDF's geometry.
+    pub fn with_urdf(&self, rrd: &Path, urdf: &Path, dir: &Path) -> Result<PathBuf, ViewError> {
+        check_recording(urdf)?;
+        let id = recording_id(rrd)?;
+        let raw = dir.join("robot.urdf.rrd");
+        let routed = dir.join("robot.routed.rrd");
+        let stem = rrd.file_stem().unwrap_or_default().to_string_lossy();
+        let merged = dir.join(format!("{stem}.with-robot.rrd"));
+        for f in [&raw, &routed, &merged] {
+            let _ = std::fs::remove_file(f);
+        }
+        let steps: [Vec<OsString>; 3] = [
+            vec![
+                "--bind".into(),
+                "127.0.0.1".into(),
+                "--port".into(),
+                "0".into(),
+                "--save".into(),
+                raw.clone().into(),
+                urdf.into(),
+            ],
+            vec![
+                "rrd".into(),
+                "route".into(),
+                "--application-id".into(),
+                crate::ids::APPLICATION_ID.into(),
+                "--recording-id".into(),
+                id.into(),
+                raw.clone().into(),
+                "-o".into(),
+                routed.clone().into(),
+            ],
+            vec![
+                "rrd".into(),
+                "merge".into(),
+                rrd.into(),
+                routed.clone().into(),
+                "-o".into(),
+                merged.clone().into(),
+            ],
+        ];
+        for args in steps {
+            let out = Command::new(&self.program)
+                .args(&args)
+                .stdin(Stdio::null())
+                .output()
+                .map_err(|e| self.run_error(e.to_string()))?;
+            if !out.status.success() {
+                let err = String::from_utf8_lossy(&out.stderr);
+                let tail: String = err.lines().rev().take(3).collect::<Vec<_>>().join(" / ");
+                let what = args.iter().map(|a| a.to_string_lossy()).collect::<Vec<_>>();
+                return Err(self.run_error(format!(
+                    "`{}` failed ({}): {tail}",
+                    what.join(" "),
+                    out.status
+                )));
+            }
+        }
+        let _ = std::fs::remove_file(&raw);
+        let _ = std::fs::remove_file(&routed);
+        Ok(merged)
     }
 
     fn run_error(&self, reason: String) -> ViewError {

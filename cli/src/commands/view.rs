@@ -1,13 +1,15 @@
 //! `ipm view`: a recording or the live stream in the Rerun viewer (native window or web).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
 use clap::Args;
 
+use ipm::telemetry::mcap_replay::McapFile;
 use ipm::telemetry::recorder::{Recorder, RecorderConfig};
+use ipm::telemetry::sink::Sink;
 use ipm::telemetry::sink::Sinks;
 use ipm_viewer::view::{watch, Source, ViewOptions, Viewer};
 use ipm_viewer::RrdSink;
@@ -18,10 +20,18 @@ use crate::CliResult;
 /// `ipm view` arguments.
 #[derive(Args)]
 pub struct ViewArgs {
-    /// The recording to open: one of our .rrd files, or an .mcap file (opened through Rerun's
-    /// MCAP support).
+    /// The recording to open: one of our .rrd files, one of our .mcap files (read back into a
+    /// Rerun recording with the same layout, plots and 3D scene), or the robot's .urdf.
     #[arg(required_unless_present = "live", conflicts_with = "live")]
     file: Option<PathBuf>,
+    /// Write the recording the viewer would show (an .mcap FILE read back, the robot's URDF
+    /// loaded in) to this .rrd file instead of opening the viewer.
+    #[arg(long, value_name = "RRD", conflicts_with = "live")]
+    save: Option<PathBuf>,
+    /// The walking robot's URDF to load into the recording with Rerun's URDF loader (default:
+    /// `robot.urdf` beside the recording, when there is one).
+    #[arg(long, value_name = "URDF", conflicts_with = "live")]
+    urdf: Option<PathBuf>,
     /// Instead of a file: subscribe to this key expression on Zenoh and show samples as they
     /// arrive (`ipm study --publish`, `ipm cosim --publish`, FMUs with `telemetry.enabled`).
     #[arg(long, value_name = "KEYEXPR", num_args = 0..=1, default_missing_value = "ipm/**")]
@@ -44,20 +54,96 @@ pub struct ViewArgs {
 
 /// Runs `ipm view`.
 pub fn run(args: &ViewArgs) -> CliResult {
-    let viewer = Viewer::find()?;
+    let Some(file) = &args.file else {
+        return show(&Viewer::find()?, args, &Source::Live);
+    };
+    let is = |ext: &str| file.extension().is_some_and(|e| e == ext);
+    if args.save.is_some() && !(is("mcap") || is("rrd")) {
+        return Err("--save writes what an .mcap or .rrd FILE shows; give one".into());
+    }
+    // What is made to show the file lives in a folder of this process's own, removed at the end.
+    let dir = std::env::temp_dir().join(format!("ipm-view-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let shown = prepare_and_show(args, file, &dir);
+    let _ = std::fs::remove_dir_all(&dir);
+    shown
+}
+
+/// The recording of `file` (an .mcap read back, or the .rrd itself) with the robot's URDF
+/// loaded into it when there is one, then shown (or saved with `--save`).
+fn prepare_and_show(args: &ViewArgs, file: &Path, dir: &Path) -> CliResult {
+    let mut rrd = file.to_path_buf();
+    if file.extension().is_some_and(|e| e == "mcap") {
+        let stem = file.file_stem().unwrap_or_default().to_string_lossy();
+        rrd = mcap_to_rrd(file, &dir.join(format!("{stem}.rrd")))?;
+    }
+    let is_rrd = rrd.extension().is_some_and(|e| e == "rrd");
+    // The walking robot's URDF written beside the recording (`ipm all`: out/walking/robot.urdf).
+    let urdf = args.urdf.clone().or_else(|| {
+        let beside = file.with_file_name("robot.urdf");
+        (is_rrd && beside.is_file()).then_some(beside)
+    });
+    // The viewer's own command line loads a URDF; a plain --save needs no viewer.
+    let mut viewer = None;
+    if let Some(urdf) = urdf.filter(|_| is_rrd) {
+        let found = Viewer::find()?;
+        rrd = found.with_urdf(&rrd, &urdf, dir)?;
+        eprintln!(
+            "view: the robot of {} loaded by Rerun's URDF loader",
+            urdf.display()
+        );
+        viewer = Some(found);
+    }
+    if let Some(save) = &args.save {
+        let (out, saved) = ipm::telemetry::sink::create_new_file(save)?;
+        drop(out);
+        std::fs::copy(&rrd, &saved).map_err(|e| format!("{}: {e}", saved.display()))?;
+        println!("view: wrote {}", saved.display());
+        return Ok(());
+    }
+    let viewer = match viewer {
+        Some(v) => v,
+        None => Viewer::find()?,
+    };
+    show(&viewer, args, &Source::File(rrd))
+}
+
+/// Reads one of our MCAP files into a Rerun recording at `rrd` (a numbered free name if it
+/// exists); returns the file written.
+fn mcap_to_rrd(mcap: &Path, rrd: &Path) -> Result<PathBuf, Box<dyn std::error::Error>> {
+    let stem = mcap.file_stem().unwrap_or_default().to_string_lossy();
+    let file = McapFile::open(mcap)?;
+    let mut sink = RrdSink::create(rrd, &stem)?;
+    let read = file.replay(&mut sink);
+    // Whatever was read is written, even when reading stopped on a damaged message.
+    let written = sink.finish()?;
+    let read = read?;
+    eprintln!(
+        "view: {} -> {}: {} units, {} samples, {} events ({} other messages skipped)",
+        mcap.display(),
+        written.display(),
+        read.units,
+        read.samples,
+        read.events,
+        read.skipped
+    );
+    if let Some(why) = &read.stopped_at {
+        eprintln!("view: {} is damaged; read up to: {why}", mcap.display());
+    }
+    Ok(written)
+}
+
+/// Opens `source` in the viewer (or, live, forwards the Zenoh stream to it) until it closes.
+fn show(viewer: &Viewer, args: &ViewArgs, source: &Source) -> CliResult {
     let options = ViewOptions {
         web: args.web,
         bind: args.bind.clone(),
         port: args.port,
         web_port: args.web_port,
     };
-    let source = match (&args.file, &args.live) {
-        (Some(file), _) => Source::File(file.clone()),
-        (None, _) => Source::Live,
-    };
     // Ctrl-C, SIGTERM or SIGHUP end the viewer we started too: it never outlives the command.
     let stop = stop_flag()?;
-    let mut child = viewer.spawn(&source, &options)?;
+    let mut child = viewer.spawn(source, &options)?;
     if args.web {
         println!("view: {}", options.web_url());
     }

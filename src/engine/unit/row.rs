@@ -3,19 +3,22 @@
 //! joint ([`Group`], [`Each`]) and the constructors the table in `variables` is written with.
 
 use super::EngineUnit;
+use crate::engine::controller::PLANNED_NAMES;
 use crate::engine::engine::EngineOutputs;
 use crate::engine::ik::LegJoints;
 use crate::engine::plant::PlantCommand;
 use crate::unit::{Causality, Start, Variability};
 
-/// Which instance of a repeated row a variable is: its leg and its axis or joint (0 where the
-/// row does not repeat over them).
+/// Which instance of a repeated row a variable is: its leg, its axis or joint, and the planned
+/// foothold (0 where the row does not repeat over them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct At {
     /// Leg: 0 left, 1 right.
     pub leg: usize,
     /// Axis (0 x, 1 y, 2 z) or joint (an index into [`JOINTS`]).
     pub i: usize,
+    /// Planned foothold: 0 the next one, up to [`PLANNED_FOOTHOLDS`](crate::engine::controller::PLANNED_FOOTHOLDS) - 1.
+    pub ahead: usize,
 }
 
 /// What a group of rows repeats over; instances are numbered (value references, table order)
@@ -32,6 +35,8 @@ pub enum Each {
     LegJoints,
     /// Each leg.
     Legs,
+    /// Each planned foothold ahead (`{k}`: [`PLANNED_NAMES`]), then the first `n` axes.
+    AheadAxes(usize),
 }
 
 /// The legs, as named in variable names.
@@ -79,13 +84,13 @@ impl Each {
         match self {
             Each::One => vec![(At::default(), Vec::new())],
             Each::Axes(n) => (0..n)
-                .map(|i| (At { leg: 0, i }, vec![("{axis}", AXES[i])]))
+                .map(|i| (At { i, ..At::default() }, vec![("{axis}", AXES[i])]))
                 .collect(),
             Each::LegAxes => legs
                 .flat_map(|leg| {
                     (0..AXES.len()).map(move |i| {
                         (
-                            At { leg, i },
+                            At { leg, i, ahead: 0 },
                             vec![("{leg}", LEGS[leg]), ("{axis}", AXES[i])],
                         )
                     })
@@ -95,14 +100,32 @@ impl Each {
                 .flat_map(|leg| {
                     JOINTS.iter().enumerate().map(move |(i, joint)| {
                         (
-                            At { leg, i },
+                            At { leg, i, ahead: 0 },
                             vec![("{leg}", LEGS[leg]), ("{joint}", joint.name)],
                         )
                     })
                 })
                 .collect(),
             Each::Legs => legs
-                .map(|leg| (At { leg, i: 0 }, vec![("{leg}", LEGS[leg])]))
+                .map(|leg| {
+                    (
+                        At {
+                            leg,
+                            ..At::default()
+                        },
+                        vec![("{leg}", LEGS[leg])],
+                    )
+                })
+                .collect(),
+            Each::AheadAxes(n) => (0..PLANNED_NAMES.len())
+                .flat_map(|ahead| {
+                    (0..n).map(move |i| {
+                        (
+                            At { i, ahead, leg: 0 },
+                            vec![("{k}", PLANNED_NAMES[ahead]), ("{axis}", AXES[i])],
+                        )
+                    })
+                })
                 .collect(),
         }
     }

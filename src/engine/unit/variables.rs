@@ -515,6 +515,16 @@ pub const ENGINE_ROWS: &[Group] = &[
             |n, at| (JOINTS[at.i].angle)(&n.outputs.controller.joints[at.leg]),
         )],
     },
+    Group {
+        vr: 243,
+        each: Each::AheadAxes(2),
+        rows: &[EngineRow::output(
+            "plan.{k}.{axis}",
+            "m",
+            "the {k} planned foothold, {axis}, world frame (next: where the swing foot lands; past the plan's end the last one repeats)",
+            |n, at| n.outputs.controller.planned[at.ahead][at.i],
+        )],
+    },
     Group::one(10, COUNTS),
     Group::one(10, NAMES),
     Group::one(20, FLAGS),
