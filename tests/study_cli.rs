@@ -231,6 +231,35 @@ fn unwritable_out_is_a_clear_error() {
     assert_eq!(fs::read(&file).unwrap(), b"x");
 }
 
+/// `--mcap FOLDER` names no file: refused before the study runs, nothing written beside the
+/// folder (it used to write `FOLDER-1`).
+#[test]
+fn a_folder_given_as_a_recording_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("recordings");
+    fs::create_dir(&folder).unwrap();
+    let folder_arg = folder.to_str().expect("utf-8 temp path");
+    let out = small_study(
+        &dir.path().join("study"),
+        &["--record-runs", "edges", "--mcap", folder_arg],
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("a folder, not a file name") && err.contains("recordings"),
+        "{err}"
+    );
+    let names: Vec<_> = fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        !names.iter().any(|n| n.starts_with("recordings-")),
+        "{names:?}"
+    );
+    assert_eq!(fs::read_dir(&folder).unwrap().count(), 0);
+}
+
 #[test]
 fn params_lists_every_parameter() {
     let out = ipm(&["params"]);

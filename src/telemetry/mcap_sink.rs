@@ -38,7 +38,7 @@ use super::keys::{key, StreamKind};
 use super::mcap_writer::McapWriter;
 use super::protobuf::FlatMessage;
 use super::scene::{pose_rows, UnitScene};
-use super::sink::{create_new_file, Sink};
+use super::sink::{create_new_file, FileIdentity, Sink};
 use super::TelemetryError;
 
 /// Uncompressed bytes per chunk: what a crash can lose at most (with the 1 s checkpoints).
@@ -112,6 +112,8 @@ pub struct McapSink<W: Write = BufWriter<File>> {
     fmt: ryu::Buffer,
     failed: Option<String>,
     refused: Refused,
+    /// The file created, checked again at the finish (a file removed meanwhile is an error).
+    identity: Option<FileIdentity>,
 }
 
 /// What a sink did not record, and why: a peer may send anything, and one that would end the
@@ -162,7 +164,10 @@ impl McapSink<BufWriter<File>> {
     /// Creates the file at `path`, or at a numbered free name if it exists (never overwrites).
     pub fn create(path: &Path) -> Result<Self, TelemetryError> {
         let (file, path) = create_new_file(path)?;
-        Self::from_writer(BufWriter::with_capacity(1 << 20, file), path)
+        let identity = FileIdentity::of(&file);
+        let mut sink = Self::from_writer(BufWriter::with_capacity(1 << 20, file), path)?;
+        sink.identity = identity;
+        Ok(sink)
     }
 }
 
@@ -202,6 +207,7 @@ impl<W: Write> McapSink<W> {
             fmt: ryu::Buffer::new(),
             failed: None,
             refused: Refused::default(),
+            identity: None,
         })
     }
 
@@ -651,7 +657,10 @@ impl<W: Write> Sink for McapSink<W> {
             }
         }
         match w.finish() {
-            Ok(_) => Ok(self.path.clone()),
+            Ok(_) => match self.identity {
+                Some(id) => id.check(&self.path).map(|()| self.path.clone()),
+                None => Ok(self.path.clone()),
+            },
             Err(e) => Err(self.fail(e)),
         }
     }
@@ -660,6 +669,30 @@ impl<W: Write> Sink for McapSink<W> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A recording whose folder is removed while it is written ends with an error naming the
+    /// file and the loss, never with "wrote"; a folder given as the file is refused at once.
+    #[test]
+    fn a_file_removed_while_recording_is_an_error_and_a_folder_is_no_file_name() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let sub = dir.path().join("out");
+        let mut sink = McapSink::create(&sub.join("rec.mcap")).expect("sink");
+        sink.state(&batch("u", &["com.x".to_string()]))
+            .expect("state");
+        std::fs::remove_dir_all(&sub).expect("remove the folder");
+        let e = sink.finish().expect_err("the file is gone");
+        assert!(
+            e.to_string().contains("removed while it was being written"),
+            "{e}"
+        );
+        let e = McapSink::create(dir.path()).err().expect("a folder");
+        assert!(e.to_string().contains("a folder, not a file name"), "{e}");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).expect("dir").count(),
+            0,
+            "nothing created"
+        );
+    }
 
     fn batch(unit: &str, names: &[String]) -> StateBatch {
         StateBatch {

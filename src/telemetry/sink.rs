@@ -363,10 +363,61 @@ impl Sink for Sinks {
     }
 }
 
+/// Which file a path names (device and inode), to tell at the end of a recording whether the
+/// file written is still the one the path names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FileIdentity(u64, u64);
+
+impl FileIdentity {
+    /// The identity of an open file.
+    pub fn of(file: &File) -> Option<Self> {
+        file.metadata().ok().map(|m| Self::from_meta(&m))
+    }
+
+    #[cfg(unix)]
+    fn from_meta(m: &std::fs::Metadata) -> Self {
+        use std::os::unix::fs::MetadataExt;
+        Self(m.dev(), m.ino())
+    }
+
+    #[cfg(not(unix))]
+    fn from_meta(m: &std::fs::Metadata) -> Self {
+        Self(m.len(), 0)
+    }
+
+    /// An error when `path` no longer names this file: it (or its folder) was removed or
+    /// replaced while it was written, and what was written is gone with it.
+    pub fn check(self, path: &Path) -> Result<(), TelemetryError> {
+        let gone = |why: &str| TelemetryError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::new(
+                ErrorKind::NotFound,
+                format!("{why} while it was being written: the recording is lost"),
+            ),
+        };
+        match std::fs::metadata(path) {
+            Err(_) => Err(gone("removed")),
+            #[cfg(unix)]
+            Ok(m) if Self::from_meta(&m) != self => Err(gone("replaced by another file")),
+            Ok(_) => Ok(()),
+        }
+    }
+}
+
 /// Creates `path`, or, if it exists, the first free `stem-1.ext`, `stem-2.ext`, ...: a
 /// restarted recorder never overwrites a file. Atomic (`create_new`), so two recorders never
 /// share a file either.
 pub fn create_new_file(path: &Path) -> Result<(File, PathBuf), TelemetryError> {
+    // A folder is not a file name: without this, `--mcap /tmp` would write `/tmp-1`.
+    if path.is_dir() || path.file_name().is_none() {
+        return Err(TelemetryError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::new(
+                ErrorKind::IsADirectory,
+                "a folder, not a file name (give e.g. FOLDER/run.mcap)",
+            ),
+        });
+    }
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|source| TelemetryError::Io {
             path: dir.to_path_buf(),

@@ -29,7 +29,7 @@ use crate::blueprint::{recording_layout, UnitView, MAX_UNIT_TABS};
 use crate::scene3d;
 use ipm::telemetry::format::{signal_groups, Event, EventKind, RunParams, StateBatch};
 use ipm::telemetry::scene::{follow_frame, pose_rows, Shape, UnitScene};
-use ipm::telemetry::sink::{create_new_file, Sink};
+use ipm::telemetry::sink::{create_new_file, FileIdentity, Sink};
 use ipm::telemetry::TelemetryError;
 
 pub use crate::ids::{APPLICATION_ID, TIMELINE};
@@ -57,6 +57,8 @@ pub struct RrdSink {
     laid_out: usize,
     /// The robot unit whose link frames this recording holds (the first one).
     frames_owner: Option<(String, String)>,
+    /// The file created, checked again at the finish (a file removed meanwhile is an error).
+    identity: Option<FileIdentity>,
 }
 
 /// Where a live Rerun viewer listens by default (`rerun` started on this machine).
@@ -68,6 +70,7 @@ impl RrdSink {
     pub fn create(path: &Path, recording: &str) -> Result<Self, TelemetryError> {
         // Reserve the name atomically; Rerun's file sink then writes into the empty file.
         let (file, path) = create_new_file(path)?;
+        let identity = FileIdentity::of(&file);
         drop(file);
         let rec = RecordingStreamBuilder::new(APPLICATION_ID)
             .recording_name(recording)
@@ -87,6 +90,7 @@ impl RrdSink {
             units: Vec::new(),
             laid_out: 0,
             frames_owner: None,
+            identity,
         })
     }
 
@@ -112,6 +116,7 @@ impl RrdSink {
             units: Vec::new(),
             laid_out: 0,
             frames_owner: None,
+            identity: None,
         })
     }
 
@@ -369,6 +374,9 @@ impl Sink for RrdSink {
         drop(rec);
         pending?;
         flushed.map_err(|e| self.err(e))?;
+        if let Some(id) = self.identity {
+            id.check(&self.path)?;
+        }
         Ok(self.path.clone())
     }
 }
