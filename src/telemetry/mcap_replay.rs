@@ -20,7 +20,7 @@ use mcap::records::Record;
 use serde_json::Value;
 
 use super::format::{Event, EventKind, RunParams, Signal, StateBatch};
-use super::mcap_sink::SHARED_UNIT;
+use super::mcap_sink::SHARED_KEY;
 use super::protobuf::decode_flat_shared;
 use super::sink::Sink;
 use super::TelemetryError;
@@ -33,7 +33,8 @@ const MAX_PENDING_ROWS: usize = 200_000;
 /// What a replay read.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Replayed {
-    /// Units announced (`params` records).
+    /// `params` records read (a unit's announcement; a unit that announced itself again counts
+    /// again).
     pub units: usize,
     /// Samples handed over, over all units.
     pub samples: u64,
@@ -236,6 +237,146 @@ impl McapFile {
     }
 }
 
+/// Why reading stopped: a message that is not what its channel says, or the sink failing.
+enum Stop {
+    Message(String),
+    Sink(TelemetryError),
+}
+
+impl From<TelemetryError> for Stop {
+    fn from(e: TelemetryError) -> Self {
+        Stop::Sink(e)
+    }
+}
+
+/// What the message pass keeps.
+struct Replay<'a> {
+    sink: &'a mut dyn Sink,
+    units: HashMap<(String, String), UnitRows>,
+    /// Per channel id: the state channel it is (`None`: not one of ours).
+    states: HashMap<u16, Option<StateChannel>>,
+    /// Per (channel, unit): where the channel's fields go in the unit's columns.
+    columns: HashMap<(u16, String), Vec<usize>>,
+    /// Complete rows gathered and not yet handed over, over all units.
+    complete: usize,
+}
+
+impl Replay<'_> {
+    fn message(&mut self, m: &mcap::Message<'_>, out: &mut Replayed) -> Result<(), Stop> {
+        let topic = &m.channel.topic;
+        let meta = &m.channel.metadata;
+        let shared = meta.get(SHARED_KEY).is_some_and(|v| v == "true");
+        if topic.ends_with("/event") && m.channel.message_encoding == "json" {
+            let Some(mut key) = meta.get("run").cloned().zip(meta.get("unit").cloned()) else {
+                out.skipped += 1;
+                return Ok(());
+            };
+            if shared {
+                // A shared event channel: the unit is in the event.
+                let v: Value = serde_json::from_slice(&m.data)
+                    .map_err(|e| Stop::Message(format!("event JSON: {e}")))?;
+                key.1 = v["unit"]
+                    .as_str()
+                    .ok_or_else(|| Stop::Message("an event without its unit".into()))?
+                    .to_string();
+            }
+            let rows = self
+                .units
+                .entry(key.clone())
+                .or_insert_with(|| UnitRows::new(Vec::new()));
+            // Samples before the event go first, as they were streamed.
+            if let Some(b) = rows.take(&key, true) {
+                out.samples += b.len() as u64;
+                self.sink.state(&b)?;
+            }
+            let e = event_of(&key, rows.events, &m.data).map_err(Stop::Message)?;
+            rows.events += 1;
+            self.sink.event(&e)?;
+            out.events += 1;
+            return Ok(());
+        }
+        let channel = self.states.entry(m.channel.id).or_insert_with(|| {
+            if m.channel.message_encoding != "protobuf" || !topic.contains("/state/") {
+                return None;
+            }
+            let ((run, unit), signals) = state_channel_meta(meta)?;
+            let unit = (!shared).then_some(unit);
+            Some(StateChannel { run, unit, signals })
+        });
+        let Some(channel) = channel else {
+            out.skipped += 1;
+            return Ok(());
+        };
+        let (values, named) = decode_flat_shared(&m.data).map_err(Stop::Message)?;
+        let unit = channel.unit.clone().or(named).ok_or_else(|| {
+            Stop::Message("a message of a shared channel without its unit".into())
+        })?;
+        let (&time, fields) = values
+            .split_first()
+            .ok_or_else(|| Stop::Message("a message without time".into()))?;
+        if fields.len() != channel.signals.len() {
+            return Err(Stop::Message(format!(
+                "{} fields where the channel names {}",
+                fields.len(),
+                channel.signals.len()
+            )));
+        }
+        let key = (channel.run.clone(), unit);
+        let rows = self
+            .units
+            .entry(key.clone())
+            .or_insert_with(|| UnitRows::new(Vec::new()));
+        let cols = self
+            .columns
+            .entry((m.channel.id, key.1.clone()))
+            .or_insert_with(|| {
+                channel
+                    .signals
+                    .iter()
+                    .map(
+                        |s| match rows.signals.iter().position(|t| t.name == s.name) {
+                            Some(i) => i,
+                            // A unit without an announcement: its columns as its channels name them.
+                            None => {
+                                rows.signals.push(s.clone());
+                                rows.values.push(vec![f64::NAN; rows.time.len()]);
+                                rows.signals.len() - 1
+                            }
+                        },
+                    )
+                    .collect()
+            });
+        let before = rows.time.len();
+        let row = rows.row_at(m.channel.id, time);
+        for (&col, &v) in cols.iter().zip(fields) {
+            rows.values[col][row] = v;
+        }
+        // A new row completes the one before it.
+        if rows.time.len() > before && before > 0 {
+            self.complete += 1;
+        }
+        if rows.time.len() > BATCH_SAMPLES {
+            if let Some(b) = rows.take(&key, false) {
+                self.complete = self.complete.saturating_sub(b.len());
+                out.samples += b.len() as u64;
+                self.sink.state(&b)?;
+            }
+        }
+        // Many units open at once (a study's grid on shared channels): their complete rows go
+        // out before memory holds more than this many.
+        if self.complete > MAX_PENDING_ROWS {
+            for (key, rows) in self.units.iter_mut() {
+                if let Some(b) = rows.take(key, false) {
+                    out.samples += b.len() as u64;
+                    self.sink.state(&b)?;
+                }
+            }
+            self.complete = 0;
+        }
+        Ok(())
+    }
+}
+
 fn replay(path: &Path, bytes: &[u8], sink: &mut dyn Sink) -> Result<Replayed, TelemetryError> {
     let options = mcap::read::Options::IgnoreEndMagic.into();
     let mut out = Replayed::default();
@@ -263,11 +404,13 @@ fn replay(path: &Path, bytes: &[u8], sink: &mut dyn Sink) -> Result<Replayed, Te
         }
     }
 
-    let mut states: HashMap<u16, Option<StateChannel>> = HashMap::new();
-    // Per (channel, unit): where the channel's fields go in the unit's columns.
-    let mut columns: HashMap<(u16, String), Vec<usize>> = HashMap::new();
-    // Rows gathered and not yet handed over, over all units.
-    let mut pending = 0usize;
+    let mut state = Replay {
+        sink,
+        units,
+        states: HashMap::new(),
+        columns: HashMap::new(),
+        complete: 0,
+    };
     let stream = MessageStream::new_with_options(bytes, options)
         .map_err(|e| mcap_error(path, e.to_string()))?;
     for m in stream {
@@ -278,117 +421,20 @@ fn replay(path: &Path, bytes: &[u8], sink: &mut dyn Sink) -> Result<Replayed, Te
                 break;
             }
         };
-        let topic = &m.channel.topic;
-        let meta = &m.channel.metadata;
-        if topic.ends_with("/event") && m.channel.message_encoding == "json" {
-            let Some(mut key) = meta.get("run").cloned().zip(meta.get("unit").cloned()) else {
-                out.skipped += 1;
-                continue;
-            };
-            if key.1 == SHARED_UNIT {
-                // A shared event channel: the unit is in the event.
-                let v: Value = serde_json::from_slice(&m.data)
-                    .map_err(|e| mcap_error(path, format!("{topic}: event JSON: {e}")))?;
-                match v["unit"].as_str() {
-                    Some(unit) => key.1 = unit.to_string(),
-                    None => {
-                        return Err(mcap_error(
-                            path,
-                            format!("{topic}: an event without its unit"),
-                        ))
-                    }
-                }
+        match state.message(&m, &mut out) {
+            Ok(()) => {}
+            // A message that is not what its channel says: what came before is kept, and the
+            // reason is reported (a file of a newer build, or damaged in a way CRCs miss).
+            Err(Stop::Message(why)) => {
+                out.stopped_at = Some(format!("{}: {why}", m.channel.topic));
+                break;
             }
-            let rows = units
-                .entry(key.clone())
-                .or_insert_with(|| UnitRows::new(Vec::new()));
-            // Samples before the event go first, as they were streamed.
-            if let Some(b) = rows.take(&key, true) {
-                out.samples += b.len() as u64;
-                sink.state(&b)?;
-            }
-            let e = event_of(&key, rows.events, &m.data)
-                .map_err(|why| mcap_error(path, format!("{topic}: {why}")))?;
-            rows.events += 1;
-            sink.event(&e)?;
-            out.events += 1;
-            continue;
-        }
-        let channel = states.entry(m.channel.id).or_insert_with(|| {
-            if m.channel.message_encoding != "protobuf" || !topic.contains("/state/") {
-                return None;
-            }
-            let ((run, unit), signals) = state_channel_meta(meta)?;
-            let unit = (unit != SHARED_UNIT).then_some(unit);
-            Some(StateChannel { run, unit, signals })
-        });
-        let Some(channel) = channel else {
-            out.skipped += 1;
-            continue;
-        };
-        let bad = |why: String| mcap_error(path, format!("{topic}: {why}"));
-        let (values, named) = decode_flat_shared(&m.data).map_err(bad)?;
-        let Some(unit) = channel.unit.clone().or(named) else {
-            return Err(bad("a message of a shared channel without its unit".into()));
-        };
-        let Some((&time, fields)) = values.split_first() else {
-            return Err(bad("a message without time".into()));
-        };
-        if fields.len() != channel.signals.len() {
-            return Err(bad(format!(
-                "{} fields where the channel names {}",
-                fields.len(),
-                channel.signals.len()
-            )));
-        }
-        let key = (channel.run.clone(), unit);
-        let rows = units
-            .entry(key.clone())
-            .or_insert_with(|| UnitRows::new(Vec::new()));
-        let cols = columns
-            .entry((m.channel.id, key.1.clone()))
-            .or_insert_with(|| {
-                channel
-                    .signals
-                    .iter()
-                    .map(
-                        |s| match rows.signals.iter().position(|t| t.name == s.name) {
-                            Some(i) => i,
-                            // A unit without an announcement: its columns as its channels name them.
-                            None => {
-                                rows.signals.push(s.clone());
-                                rows.values.push(vec![f64::NAN; rows.time.len()]);
-                                rows.signals.len() - 1
-                            }
-                        },
-                    )
-                    .collect()
-            });
-        let before = rows.time.len();
-        let row = rows.row_at(m.channel.id, time);
-        for (&col, &v) in cols.iter().zip(fields) {
-            rows.values[col][row] = v;
-        }
-        pending += rows.time.len() - before;
-        if rows.time.len() > BATCH_SAMPLES {
-            if let Some(b) = rows.take(&key, false) {
-                pending = pending.saturating_sub(b.len());
-                out.samples += b.len() as u64;
-                sink.state(&b)?;
-            }
-        }
-        // Many units open at once (a study's grid on shared channels): their complete rows go
-        // out before memory holds more than this many.
-        if pending > MAX_PENDING_ROWS {
-            for (key, rows) in units.iter_mut() {
-                if let Some(b) = rows.take(key, false) {
-                    out.samples += b.len() as u64;
-                    sink.state(&b)?;
-                }
-            }
-            pending = units.values().map(|r| r.time.len()).sum();
+            Err(Stop::Sink(e)) => return Err(e),
         }
     }
+    let Replay {
+        sink, mut units, ..
+    } = state;
     let mut keys: Vec<_> = units.keys().cloned().collect();
     keys.sort();
     for key in keys {
@@ -432,6 +478,16 @@ mod tests {
         fn finish(&mut self) -> Result<PathBuf, TelemetryError> {
             Ok(PathBuf::new())
         }
+    }
+
+    /// Everything `path` hands a sink.
+    fn read_back(path: &Path) -> (Replayed, Collect) {
+        let mut got = Collect::default();
+        let read = McapFile::open(path)
+            .expect("open")
+            .replay(&mut got)
+            .expect("replay");
+        (read, got)
     }
 
     fn unit_batch(unit: &str, seq: u64, t0: usize, n: usize) -> StateBatch {
@@ -490,11 +546,7 @@ mod tests {
         sink.state(&sent[2]).expect("state");
         sink.finish().expect("finish");
 
-        let mut got = Collect::default();
-        let read = McapFile::open(&path)
-            .expect("open")
-            .replay(&mut got)
-            .expect("replay");
+        let (read, got) = read_back(&path);
         assert_eq!(read.stopped_at, None);
         assert_eq!((read.units, read.samples, read.events), (1, 1900, 1));
         assert_eq!(got.params, [announce]);
@@ -540,6 +592,7 @@ mod tests {
         let dir = tempfile::tempdir().expect("temp dir");
         let path = dir.path().join("grid.mcap");
         let mut sink = McapSink::create(&path).expect("sink");
+        // 10 rows a unit: more rows open at once than the replay holds (its flush path runs).
         let n = OWN_CHANNEL_UNITS + 20_000;
         for u in 0..n {
             let unit = format!("u{u}");
@@ -552,18 +605,15 @@ mod tests {
                 detail: String::new(),
             })
             .expect("event");
-            let mut b = unit_batch(&unit, 0, u % 7, 3);
-            b.values[0][0] = u as f64;
+            let mut b = unit_batch(&unit, 0, u % 7, 10);
+            b.values[0] = vec![u as f64; 10];
             sink.state(&b).expect("state");
         }
         assert_eq!(sink.refused().batches, 0, "{:?}", sink.refused());
         sink.finish().expect("finish");
-        let mut got = Collect::default();
-        let read = McapFile::open(&path)
-            .expect("open")
-            .replay(&mut got)
-            .expect("replay");
-        assert_eq!((read.samples, read.events), (3 * n as u64, n as u64));
+        let (read, got) = read_back(&path);
+        assert!(10 * n > MAX_PENDING_ROWS);
+        assert_eq!((read.samples, read.events), (10 * n as u64, n as u64));
         let mut seen = std::collections::HashSet::new();
         for b in &got.states {
             let u: usize = b.unit[1..].parse().expect("unit number");
@@ -572,12 +622,25 @@ mod tests {
                 .iter()
                 .position(|s| s.name == "com.x")
                 .expect("com.x");
-            assert_eq!(b.values[c][0], u as f64, "{}", b.unit);
-            assert_eq!(b.time[0], (u % 7) as f64 * 1e-3);
+            assert!(b.values[c].iter().all(|v| *v == u as f64), "{}", b.unit);
             seen.insert(u);
         }
         assert_eq!(seen.len(), n);
         assert!(got.events.iter().all(|e| e.kind == EventKind::Recovered));
+    }
+
+    /// A unit may be called `units` (the shared channels' topic word): its own channels are
+    /// still its own.
+    #[test]
+    fn a_unit_named_like_the_shared_channels_reads_back() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("units.mcap");
+        let mut sink = McapSink::create(&path).expect("sink");
+        sink.state(&unit_batch("units", 0, 0, 5)).expect("state");
+        sink.finish().expect("finish");
+        let (read, got) = read_back(&path);
+        assert_eq!((read.samples, read.stopped_at), (5, None));
+        assert!(got.states.iter().all(|b| b.unit == "units"));
     }
 
     #[test]

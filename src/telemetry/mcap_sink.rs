@@ -13,7 +13,8 @@
 //! beside the recording then moves in Foxglove's 3D panel). Channel metadata: `run`, `unit`, `group`, `signals` (the original
 //! names, in field order after `time`) and `units`.
 //! Beyond [`OWN_CHANNEL_UNITS`] units (a study's whole grid) the next units share channels per
-//! run, signal list and group: `ipm/<run>/units/state/<group>` (metadata `unit` = `units`), each
+//! run, signal list and group: `ipm/<run>/units/state/<group>` (metadata `unit` = `units`,
+//! `shared` = `true`), each
 //! message ending with a `string` field naming its unit ([`FlatMessage::shared`]), events on
 //! `ipm/<run>/units/event` (JSON with `unit`) and `.../units/log`, and no scene.
 //! `log_time = publish_time =` simulation time in ns, so Foxglove and PlotJuggler plot on the
@@ -104,6 +105,8 @@ pub struct McapSink<W: Write = BufWriter<File>> {
     shared_events: HashMap<String, (u16, u16)>,
     /// Units with channels of their own.
     own_units: usize,
+    /// The walking robot whose link frames the file holds (the first one).
+    frames_owner: Option<(String, String)>,
     /// Per unit with a scene: its scene channel, last pose and drawing.
     scenes: HashMap<(String, String), Scene>,
     /// Per unit: its announced parameters (which model to draw, with what foot).
@@ -138,6 +141,9 @@ const PER_UNIT_EXTRA: usize = 4;
 /// The `unit` of shared channels (their topics are `ipm/<run>/units/...`); each message names
 /// its unit.
 pub const SHARED_UNIT: &str = "units";
+/// The channel metadata key that marks a shared channel (`"true"`): a unit may be named
+/// `units` too, so the topic alone does not tell.
+pub const SHARED_KEY: &str = "shared";
 
 /// Units recorded on channels of their own (each about 7: its groups, events, log, scene);
 /// later units share one channel per run, signal list and group (`ipm/<run>/units/...`, the unit
@@ -201,6 +207,7 @@ impl<W: Write> McapSink<W> {
             events: HashMap::new(),
             shared_events: HashMap::new(),
             own_units: 0,
+            frames_owner: None,
             scenes: HashMap::new(),
             announced: HashMap::new(),
             buf: Vec::with_capacity(512),
@@ -317,6 +324,10 @@ impl<W: Write> McapSink<W> {
                 break;
             }
             let Some(tf) = tf else { continue };
+            // Link frames are named as the URDF's links: the file's first robot owns them.
+            if *self.frames_owner.get_or_insert_with(|| k.clone()) != k {
+                continue;
+            }
             let id = match scene.tf {
                 Some(id) => id,
                 None if self.writer()?.channels_left() == 0 => continue,
@@ -430,7 +441,7 @@ impl<W: Write> McapSink<W> {
                 .map(|(_, c)| (b.signals[*c].name.as_str(), b.signals[*c].si_unit.as_str()))
                 .collect();
             let unit = if shared { SHARED_UNIT } else { b.unit.as_str() };
-            let meta = BTreeMap::from([
+            let mut meta = BTreeMap::from([
                 ("run".to_string(), b.run.clone()),
                 ("unit".to_string(), unit.to_string()),
                 ("group".to_string(), group.to_string()),
@@ -443,6 +454,9 @@ impl<W: Write> McapSink<W> {
                     serde_json::to_string(&units).unwrap_or_default(),
                 ),
             ]);
+            if shared {
+                meta.insert(SHARED_KEY.to_string(), "true".to_string());
+            }
             let topic = format!("{}/{group}", key(&b.run, unit, StreamKind::State));
             let w = self.writer()?;
             let sid = w.add_schema(&message.full_name, "protobuf", &message.descriptor_set());
@@ -563,10 +577,13 @@ impl<W: Write> Sink for McapSink<W> {
                 }
                 let unit = if shared { SHARED_UNIT } else { e.unit.as_str() };
                 let topic = key(&e.run, unit, StreamKind::Event);
-                let meta = BTreeMap::from([
+                let mut meta = BTreeMap::from([
                     ("run".to_string(), e.run.clone()),
                     ("unit".to_string(), unit.to_string()),
                 ]);
+                if shared {
+                    meta.insert(SHARED_KEY.to_string(), "true".to_string());
+                }
                 let schema = event_schema().to_string();
                 let w = self.writer()?;
                 let sid = w.add_schema("ipm.event", "jsonschema", schema.as_bytes());

@@ -409,7 +409,11 @@ impl FileIdentity {
 /// share a file either.
 pub fn create_new_file(path: &Path) -> Result<(File, PathBuf), TelemetryError> {
     // A folder is not a file name: without this, `--mcap /tmp` would write `/tmp-1`.
-    if path.is_dir() || path.file_name().is_none() {
+    let ends_in_separator = path
+        .as_os_str()
+        .to_string_lossy()
+        .ends_with(std::path::is_separator);
+    if path.is_dir() || path.file_name().is_none() || ends_in_separator {
         return Err(TelemetryError::Io {
             path: path.to_path_buf(),
             source: std::io::Error::new(

@@ -226,7 +226,7 @@ def _decode_mcap_message(schema, channel, data):
     if channel.message_encoding == "protobuf":
         names = json.loads(channel.metadata["signals"])
         values = decode_flat_protobuf(data)
-        if channel.metadata.get("unit") == "units":
+        if channel.metadata.get("shared") == "true":
             # A channel many units share (a study's grid beyond its first 1000 units): the last
             # field names the unit.
             *values, unit = values

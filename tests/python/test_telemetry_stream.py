@@ -246,8 +246,8 @@ def test_a_whole_study_grid_fits_one_mcap_file_on_shared_channels(tmp_path):
         reader = make_reader(f)
         summary = reader.get_summary()
         channels = summary.channels.values()
-        own = {c.metadata["unit"] for c in channels if "/state/" in c.topic and c.metadata["unit"] != "units"}
-        shared = [c for c in channels if c.metadata.get("unit") == "units"]
+        own = {c.metadata["unit"] for c in channels if "/state/" in c.topic and "shared" not in c.metadata}
+        shared = [c for c in channels if c.metadata.get("shared") == "true"]
         assert len(own) == 1000, len(own)
         assert {c.topic.rsplit("/", 1)[1] for c in shared if "/state/" in c.topic} >= {"com", "main"}
         assert len(summary.channels) < 65535

@@ -180,6 +180,25 @@ def test_an_mcap_recording_views_as_its_rrd_does(main_job, tmp_path):
     assert not (tmp_path / "bad.rrd").exists(), "a refused input leaves no output"
 
 
+def test_an_mcap_file_that_is_not_ours_goes_to_reruns_own_loader(tmp_path):
+    """A foreign MCAP (a JSON channel of another tool) holds no ipm recording: `--save` says so and
+    writes nothing; opening it hands the file to Rerun's own MCAP loader."""
+    from mcap.writer import Writer
+
+    foreign = tmp_path / "other.mcap"
+    with open(foreign, "wb") as f:
+        w = Writer(f)
+        w.start()
+        sid = w.register_schema(name="Other", encoding="jsonschema", data=b"{}")
+        cid = w.register_channel(topic="/other", message_encoding="json", schema_id=sid)
+        for i in range(3):
+            w.add_message(channel_id=cid, log_time=i, publish_time=i, data=b'{"a": 1}')
+        w.finish()
+    r = run_view([foreign, "--save", tmp_path / "out.rrd"], env=dict(os.environ, IPM_RERUN=rerun_exe()))
+    assert r.returncode != 0 and "holds no ipm recording (3 messages of other channels)" in r.stderr, r.stderr
+    assert not (tmp_path / "out.rrd").exists()
+
+
 def axis_angle_matrix(axis, angle):
     x, y, z = axis
     c, s = math.cos(angle), math.sin(angle)

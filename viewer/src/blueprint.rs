@@ -41,7 +41,9 @@ pub struct UnitView {
 }
 
 impl UnitView {
-    fn tab(&self, with_run: bool) -> ContainerLike {
+    /// The unit's tab; `urdf`: its 3D view shows the robot's URDF too (the recording's first
+    /// robot, whose link frames pose it).
+    fn tab(&self, with_run: bool, urdf: bool) -> ContainerLike {
         let base = |root: &str| format!("/{root}/{}/{}", self.run, self.unit);
         let mut left: Vec<ContainerLike> = Vec::new();
         if self.world {
@@ -51,10 +53,10 @@ impl UnitView {
                 // loads with Rerun's URDF loader.
                 Some(frame) => Spatial3DView::new("scene")
                     .with_origin(scene3d::frame_entity(&base("world"), frame))
-                    .with_contents([
-                        format!("{}/**", base("world")),
-                        format!("/{ROBOT_NAME}/visual_geometries/**"),
-                    ]),
+                    .with_contents(
+                        std::iter::once(format!("{}/**", base("world")))
+                            .chain(urdf.then(|| format!("/{ROBOT_NAME}/visual_geometries/**"))),
+                    ),
                 None => Spatial3DView::new("scene").with_origin(base("world")),
             };
             left.push(view.into());
@@ -111,7 +113,12 @@ pub fn recording_layout(units: &[UnitView]) -> Blueprint {
         return Blueprint::auto();
     }
     let several_runs = units.iter().any(|u| u.run != units[0].run);
-    let tabs: Vec<ContainerLike> = units.iter().map(|u| u.tab(several_runs)).collect();
+    let first_robot = units.iter().position(|u| u.follow.is_some());
+    let tabs: Vec<ContainerLike> = units
+        .iter()
+        .enumerate()
+        .map(|(i, u)| u.tab(several_runs, Some(i) == first_robot))
+        .collect();
     // The views fill the window: the blueprint tree and the selection start collapsed, the
     // time panel on the simulation clock.
     Blueprint::new(Tabs::new(tabs))

@@ -18,6 +18,9 @@ use re_log_encoding::DecoderApp;
 /// The viewer version our recordings are written for: that of the `re_sdk` crate we link.
 pub const VIEWER_VERSION: &str = "0.36.3";
 
+/// How long one step of loading a URDF with the viewer's command line may take.
+const URDF_STEP_TIMEOUT: Duration = Duration::from_secs(120);
+
 /// The environment variable that names the viewer executable, overriding the search on `PATH`.
 pub const VIEWER_ENV: &str = "IPM_RERUN";
 
@@ -269,25 +272,57 @@ impl Viewer {
             ],
         ];
         for args in steps {
-            let out = Command::new(&self.program)
-                .args(&args)
-                .stdin(Stdio::null())
-                .output()
-                .map_err(|e| self.run_error(e.to_string()))?;
-            if !out.status.success() {
-                let err = String::from_utf8_lossy(&out.stderr);
-                let tail: String = err.lines().rev().take(3).collect::<Vec<_>>().join(" / ");
-                let what = args.iter().map(|a| a.to_string_lossy()).collect::<Vec<_>>();
-                return Err(self.run_error(format!(
-                    "`{}` failed ({}): {tail}",
-                    what.join(" "),
-                    out.status
-                )));
-            }
+            self.run_bounded(&args, dir, URDF_STEP_TIMEOUT)?;
         }
         let _ = std::fs::remove_file(&raw);
         let _ = std::fs::remove_file(&routed);
         Ok(merged)
+    }
+
+    /// Runs the viewer's command line with `args` to its end, at most `timeout` (then it is
+    /// ended: ours, by its PID); a failure names the command and the end of what it said.
+    fn run_bounded(
+        &self,
+        args: &[OsString],
+        dir: &Path,
+        timeout: Duration,
+    ) -> Result<(), ViewError> {
+        let what = args
+            .iter()
+            .map(|a| a.to_string_lossy())
+            .collect::<Vec<_>>()
+            .join(" ");
+        let log = dir.join("rerun-step.log");
+        let err_file = std::fs::File::create(&log).map_err(|e| self.run_error(e.to_string()))?;
+        let mut child = Command::new(&self.program)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(err_file)
+            .spawn()
+            .map_err(|e| self.run_error(e.to_string()))?;
+        let start = Instant::now();
+        let status = loop {
+            match child.try_wait() {
+                Ok(Some(status)) => break status,
+                Ok(None) if start.elapsed() > timeout => {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    return Err(self.run_error(format!(
+                        "`{what}` did not finish in {} s",
+                        timeout.as_secs()
+                    )));
+                }
+                Ok(None) => std::thread::sleep(Duration::from_millis(20)),
+                Err(e) => return Err(self.run_error(e.to_string())),
+            }
+        };
+        if status.success() {
+            return Ok(());
+        }
+        let said = std::fs::read_to_string(&log).unwrap_or_default();
+        let tail: Vec<&str> = said.lines().rev().take(3).collect();
+        Err(self.run_error(format!("`{what}` failed ({status}): {}", tail.join(" / "))))
     }
 
     fn run_error(&self, reason: String) -> ViewError {

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use clap::Args;
 
-use ipm::telemetry::mcap_replay::McapFile;
+use ipm::telemetry::mcap_replay::{McapFile, Replayed};
 use ipm::telemetry::recorder::{Recorder, RecorderConfig};
 use ipm::telemetry::sink::Sink;
 use ipm::telemetry::sink::Sinks;
@@ -54,28 +54,48 @@ pub struct ViewArgs {
 
 /// Runs `ipm view`.
 pub fn run(args: &ViewArgs) -> CliResult {
+    // Ctrl-C, SIGTERM or SIGHUP: the conversion finishes, its folder is removed, and a viewer
+    // started ends too (it never outlives the command).
+    let stop = stop_flag()?;
     let Some(file) = &args.file else {
-        return show(&Viewer::find()?, args, &Source::Live);
+        return show(&Viewer::find()?, args, &Source::Live, stop);
     };
     let is = |ext: &str| file.extension().is_some_and(|e| e == ext);
     if args.save.is_some() && !(is("mcap") || is("rrd")) {
         return Err("--save writes what an .mcap or .rrd FILE shows; give one".into());
     }
-    // What is made to show the file lives in a folder of this process's own, removed at the end.
-    let dir = std::env::temp_dir().join(format!("ipm-view-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let shown = prepare_and_show(args, file, &dir);
-    let _ = std::fs::remove_dir_all(&dir);
-    shown
+    // What is made to show the file lives in a fresh folder of its own, removed at the end.
+    let dir = tempfile::Builder::new()
+        .prefix("ipm-view-")
+        .tempdir()
+        .map_err(|e| format!("a temporary folder: {e}"))?;
+    prepare_and_show(args, file, dir.path(), stop)
 }
 
 /// The recording of `file` (an .mcap read back, or the .rrd itself) with the robot's URDF
 /// loaded into it when there is one, then shown (or saved with `--save`).
-fn prepare_and_show(args: &ViewArgs, file: &Path, dir: &Path) -> CliResult {
+fn prepare_and_show(args: &ViewArgs, file: &Path, dir: &Path, stop: Arc<AtomicBool>) -> CliResult {
     let mut rrd = file.to_path_buf();
     if file.extension().is_some_and(|e| e == "mcap") {
         let stem = file.file_stem().unwrap_or_default().to_string_lossy();
-        rrd = mcap_to_rrd(file, &dir.join(format!("{stem}.rrd")))?;
+        let (written, read) = mcap_to_rrd(file, &dir.join(format!("{stem}.rrd")))?;
+        rrd = written;
+        if read.units == 0 && read.samples == 0 && read.events == 0 {
+            // Not one of ours: Rerun's own MCAP loader knows more kinds of MCAP than we do.
+            if args.save.is_some() {
+                return Err(format!(
+                    "{}: holds no ipm recording ({} messages of other channels); open it with `ipm view` alone for Rerun's own MCAP loader",
+                    file.display(),
+                    read.skipped
+                )
+                .into());
+            }
+            eprintln!(
+                "view: {} is not an ipm recording: opened with Rerun's MCAP loader",
+                file.display()
+            );
+            rrd = file.to_path_buf();
+        }
     }
     let is_rrd = rrd.extension().is_some_and(|e| e == "rrd");
     // The walking robot's URDF written beside the recording (`ipm all`: out/walking/robot.urdf).
@@ -94,6 +114,9 @@ fn prepare_and_show(args: &ViewArgs, file: &Path, dir: &Path) -> CliResult {
         );
         viewer = Some(found);
     }
+    if stop.load(Ordering::SeqCst) {
+        return Err("interrupted".into());
+    }
     if let Some(save) = &args.save {
         let (out, saved) = ipm::telemetry::sink::create_new_file(save)?;
         drop(out);
@@ -105,12 +128,12 @@ fn prepare_and_show(args: &ViewArgs, file: &Path, dir: &Path) -> CliResult {
         Some(v) => v,
         None => Viewer::find()?,
     };
-    show(&viewer, args, &Source::File(rrd))
+    show(&viewer, args, &Source::File(rrd), stop)
 }
 
 /// Reads one of our MCAP files into a Rerun recording at `rrd` (a numbered free name if it
-/// exists); returns the file written.
-fn mcap_to_rrd(mcap: &Path, rrd: &Path) -> Result<PathBuf, Box<dyn std::error::Error>> {
+/// exists); returns the file written and what was read.
+fn mcap_to_rrd(mcap: &Path, rrd: &Path) -> Result<(PathBuf, Replayed), Box<dyn std::error::Error>> {
     let stem = mcap.file_stem().unwrap_or_default().to_string_lossy();
     let file = McapFile::open(mcap)?;
     let mut sink = RrdSink::create(rrd, &stem)?;
@@ -128,21 +151,23 @@ fn mcap_to_rrd(mcap: &Path, rrd: &Path) -> Result<PathBuf, Box<dyn std::error::E
         read.skipped
     );
     if let Some(why) = &read.stopped_at {
-        eprintln!("view: {} is damaged; read up to: {why}", mcap.display());
+        eprintln!(
+            "view: {} reads only up to a damaged or unknown message; showing what came before ({why})",
+            mcap.display()
+        );
     }
-    Ok(written)
+    Ok((written, read))
 }
 
-/// Opens `source` in the viewer (or, live, forwards the Zenoh stream to it) until it closes.
-fn show(viewer: &Viewer, args: &ViewArgs, source: &Source) -> CliResult {
+/// Opens `source` in the viewer (or, live, forwards the Zenoh stream to it) until it closes or
+/// `stop` is raised.
+fn show(viewer: &Viewer, args: &ViewArgs, source: &Source, stop: Arc<AtomicBool>) -> CliResult {
     let options = ViewOptions {
         web: args.web,
         bind: args.bind.clone(),
         port: args.port,
         web_port: args.web_port,
     };
-    // Ctrl-C, SIGTERM or SIGHUP end the viewer we started too: it never outlives the command.
-    let stop = stop_flag()?;
     let mut child = viewer.spawn(source, &options)?;
     if args.web {
         println!("view: {}", options.web_url());
