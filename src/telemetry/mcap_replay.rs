@@ -613,6 +613,22 @@ mod tests {
         sink.finish().expect("finish");
         let (read, got) = read_back(&path);
         assert!(10 * n > MAX_PENDING_ROWS);
+        // Each unit whose events came before its samples keeps both on one layout: the units
+        // with event channels of their own are those with state channels of their own.
+        let bytes = std::fs::read(&path).expect("read");
+        let summary = mcap::Summary::read(&bytes)
+            .expect("summary")
+            .expect("a summary");
+        let own = |kind: &str| -> std::collections::BTreeSet<String> {
+            summary
+                .channels
+                .values()
+                .filter(|c| c.topic.contains(kind) && !c.metadata.contains_key("shared"))
+                .map(|c| c.metadata["unit"].clone())
+                .collect()
+        };
+        assert_eq!(own("/state/").len(), OWN_CHANNEL_UNITS);
+        assert_eq!(own("/state/"), own("/event"));
         assert_eq!((read.samples, read.events), (10 * n as u64, n as u64));
         let mut seen = std::collections::HashSet::new();
         for b in &got.states {

@@ -391,11 +391,16 @@ impl<W: Write> McapSink<W> {
     /// with the same signals share; `None` when not even those fit.
     fn layout_of(&mut self, b: &StateBatch) -> Result<Option<Layout>, TelemetryError> {
         let groups = signal_groups(&b.signals).len();
-        if self.own_units < OWN_CHANNEL_UNITS
+        // A unit whose events came first already holds its place among the units with
+        // channels of their own.
+        let placed = self.events.contains_key(&(b.run.clone(), b.unit.clone()));
+        if (placed || self.own_units < OWN_CHANNEL_UNITS)
             && self.writer()?.channels_left() >= groups + PER_UNIT_EXTRA
         {
             let channels = self.add_state_channels(b, false)?;
-            self.own_units += 1;
+            if !placed {
+                self.own_units += 1;
+            }
             return Ok(Some(Layout::Own(channels)));
         }
         if let Some(i) = self
@@ -594,6 +599,11 @@ impl<W: Write> Sink for McapSink<W> {
                 if shared {
                     self.shared_events.insert(e.run.clone(), (id, log));
                 } else {
+                    // Events before any state: the unit takes its place among those with
+                    // channels of their own now, so its samples follow it there.
+                    if !self.states.contains_key(&k) {
+                        self.own_units += 1;
+                    }
                     self.events.insert(k, (id, log));
                 }
                 (id, log)
