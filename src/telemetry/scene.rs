@@ -233,7 +233,7 @@ enum Body {
     Robot {
         columns: RobotColumns,
         leg: LegGeometry,
-        /// The URDF's leg joints with the column of each angle, and the hip offset.
+        /// The URDF's leg joints with the column of each angle.
         joints: Vec<(LegJoint, usize)>,
         /// The frame the camera follows.
         follow: String,
@@ -372,16 +372,13 @@ impl UnitScene {
     pub fn shapes(&mut self, b: &StateBatch, r: usize) -> Vec<Shape> {
         match &self.body {
             Body::Model { columns, model, .. } => self.model_shapes(columns, model, b, r),
-            Body::Robot {
-                columns,
-                leg,
-                joints,
-                follow,
-            } => {
+            Body::Robot { columns, leg, .. } => {
                 let (columns, leg) = (columns.clone(), *leg);
-                let frames = robot_frames(&columns, joints, follow, b, r);
-                let mut shapes = self.robot_shapes(&columns, &leg, b, r);
-                shapes.push(Shape::Frames("frames", frames));
+                let (mut shapes, pelvis) = self.robot_shapes(&columns, &leg, b, r);
+                if let Body::Robot { joints, follow, .. } = &self.body {
+                    let frames = robot_frames(&columns, joints, follow, (b, r), pelvis);
+                    shapes.push(Shape::Frames("frames", frames));
+                }
                 shapes
             }
         }
@@ -506,7 +503,7 @@ impl UnitScene {
         leg: &LegGeometry,
         b: &StateBatch,
         r: usize,
-    ) -> Vec<Shape> {
+    ) -> (Vec<Shape>, [f64; 3]) {
         let v = |i: usize| cell(b, r, i);
         let xyz = |[x, y, z]: [usize; 3]| [v(x), v(y), v(z)];
         let com = xyz(c.com);
@@ -600,7 +597,7 @@ impl UnitScene {
             .collect();
         let swing = vec![self.trail.swing.iter().copied().collect()];
         let planned = self.planned_outlines(c, &v);
-        vec![
+        let shapes = vec![
             Shape::Boxes("footprints", footprints),
             Shape::Lines("planned", planned, PLAN_RGB),
             Shape::Lines("swing_path", swing, SWING_RGB),
@@ -611,7 +608,8 @@ impl UnitScene {
             Shape::Boxes("body/torso", vec![torso]),
             Shape::Balls("points", points),
             Shape::Arrows("push", arrows, PUSH_RGB),
-        ]
+        ];
+        (shapes, pelvis)
     }
 }
 
@@ -624,35 +622,18 @@ fn cell(b: &StateBatch, r: usize, i: usize) -> f64 {
         .unwrap_or(0.0)
 }
 
-/// The robot's frames at row `r`: the pelvis (the URDF's root, upright, midway between the
-/// hips the engine's kinematics puts over the ankles), each leg joint's child link by its angle,
-/// and the frame the camera follows (the COM over the ground).
+/// The robot's frames at row `r`, given the pelvis (the URDF's root, upright, midway between
+/// the hips the engine's kinematics puts over the ankles, as [`UnitScene::shapes`] draws it):
+/// each leg joint's child link by its angle, and the frame the camera follows (the COM over the
+/// ground).
 fn robot_frames(
     c: &RobotColumns,
     joints: &[(LegJoint, usize)],
     follow: &str,
-    b: &StateBatch,
-    r: usize,
+    (b, r): (&StateBatch, usize),
+    pelvis: [f64; 3],
 ) -> Vec<Frame> {
-    let v = |i: usize| cell(b, r, i);
-    let com = c.com.map(v);
-    let mut pelvis = [0.0; 3];
-    let leg = |side: usize| {
-        let ankle = c.feet[side].map(v);
-        let hip_to_ankle = joints
-            .iter()
-            .filter(|(j, _)| j.output.starts_with(&format!("joint.{}.", LEGS[side])))
-            .fold(None::<Chain>, |chain, (j, col)| {
-                Some(chain.unwrap_or_default().then(j.origin, j.axis, v(*col)))
-            });
-        hip_to_ankle.map(|chain| {
-            // The chain runs from the pelvis: the ankle minus it is the pelvis.
-            [0, 1, 2].map(|i| ankle[i] - chain.at[i])
-        })
-    };
-    if let (Some(l), Some(rt)) = (leg(0), leg(1)) {
-        pelvis = [0, 1, 2].map(|i| 0.5 * (l[i] + rt[i]));
-    }
+    let com = c.com.map(|i| cell(b, r, i));
     let mut frames = vec![
         Frame {
             parent: None,
@@ -674,18 +655,21 @@ fn robot_frames(
         child: j.child.clone(),
         translation: j.origin,
         axis: j.axis,
-        angle: v(*col),
+        angle: cell(b, r, *col),
     }));
     frames
 }
 
-/// A kinematic chain's end in its base frame: rotation (row-major) and position.
+/// A kinematic chain's end in its base frame: rotation (row-major) and position (the tests
+/// chain the URDF's frames with it, against the engine's own kinematics).
+#[cfg(test)]
 #[derive(Debug, Clone, Copy)]
 struct Chain {
     rot: [[f64; 3]; 3],
     at: [f64; 3],
 }
 
+#[cfg(test)]
 impl Default for Chain {
     fn default() -> Self {
         Self {
@@ -695,6 +679,7 @@ impl Default for Chain {
     }
 }
 
+#[cfg(test)]
 impl Chain {
     /// The chain extended by a joint at `origin` (in the current end frame) turning `angle`
     /// about `axis` (Rodrigues' formula).
