@@ -33,6 +33,9 @@ echo "main job at base ${rev:0:10} ..."
 main_job "$tmp/base-src" "$tmp/base"
 cp "$tmp/base-src/modelDescription.xml" "$tmp/base/modelDescription.xml"
 echo "main job in the working tree ..."
+# Cargo names both checkouts' workspace crates alike in the shared target and judges freshness
+# by modification times: the base build is newer than these sources, so mark them newer again.
+find "$root/src" "$root/fmu/src" "$root/viewer/src" "$root/cli/src" -name '*.rs' -exec touch {} +
 main_job "$root" "$tmp/new"
 cp "$root/modelDescription.xml" "$tmp/new/modelDescription.xml"
 
