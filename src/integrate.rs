@@ -8,12 +8,32 @@
 use crate::model::{BalanceModel, Input, State};
 
 /// One RK4 step of length `h` from `s` under the constant input `u`.
+///
+/// Only the model's own states (the first `model.states().len()` entries) are integrated; the
+/// rest of the vector, whose derivative every model leaves at zero, is carried over unchanged,
+/// as adding `0 * h` would (the registry's tests check the zero derivative for every model).
+/// On a concrete model the count is a constant, so the stages cost what the model's states
+/// need (2 numbers for the LIPM), not the whole vector. Per entry the arithmetic is exactly
+/// `s + k1 (h/2)` and so on, in the textbook's order.
+#[inline(always)]
 pub fn rk4<M: BalanceModel + ?Sized>(model: &M, s: &State, u: &Input, h: f64) -> State {
+    let n = model.states().len().min(s.len());
+    let stage = |k: &State, c: f64| {
+        let mut t = *s;
+        for i in 0..n {
+            t[i] = s[i] + k[i] * c;
+        }
+        t
+    };
     let k1 = model.derivative(s, u);
-    let k2 = model.derivative(&(s + k1 * (0.5 * h)), u);
-    let k3 = model.derivative(&(s + k2 * (0.5 * h)), u);
-    let k4 = model.derivative(&(s + k3 * h), u);
-    s + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+    let k2 = model.derivative(&stage(&k1, 0.5 * h), u);
+    let k3 = model.derivative(&stage(&k2, 0.5 * h), u);
+    let k4 = model.derivative(&stage(&k3, h), u);
+    let mut next = *s;
+    for i in 0..n {
+        next[i] = s[i] + (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * (h / 6.0);
+    }
+    next
 }
 
 /// Splits an interval `h` into `(whole steps of dt, remaining partial step)`.

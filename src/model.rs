@@ -158,7 +158,9 @@ pub trait BalanceModel {
     }
     /// State for a COM position `x0` (m) and velocity `xd0` (m/s), everything else at rest.
     fn initial_state(&self, x0: f64, xd0: f64) -> State;
-    /// Time derivative of the state under the input.
+    /// Time derivative of the state under the input. Entries past [`BalanceModel::states`]
+    /// stay zero (the padding): the integrator steps only the model's own states
+    /// ([`crate::integrate::rk4`]; checked for every registered model by `tests/registry.rs`).
     fn derivative(&self, s: &State, u: &Input) -> State;
     /// Outputs of a state under an input.
     fn outputs(&self, s: &State, u: &Input) -> Outputs;

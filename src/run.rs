@@ -213,7 +213,9 @@ impl Simulator {
     /// Current time: start plus a whole number of internal steps (after a partial step, the
     /// exact end of that interval).
     pub fn time(&self) -> f64 {
-        self.t0 + self.steps as f64 * self.params.dt
+        // Through i64: the same value for any count below 2^63, in one instruction where u64's
+        // conversion takes several (this is read at every internal step).
+        self.t0 + self.steps as i64 as f64 * self.params.dt
     }
 
     /// Sets the external inputs (push always applies; the rest only under [`Control::External`]).
@@ -406,7 +408,9 @@ impl Simulator {
         let (lo, hi) = lim.holdable;
         let dz = layout.height.map_or(0.0, |i| self.state[i]);
 
-        let fall = if !self.state.iter().all(|v| v.is_finite()) {
+        // The model's own states (the rest of the vector stays zero, see `rk4`).
+        let own = model.states().len();
+        let fall = if !self.state.iter().take(own).all(|v| v.is_finite()) {
             Some(FallReason::NotFinite)
         } else if layout.flywheel.is_some() && o.theta_w.abs() > lim.theta {
             Some(FallReason::FlywheelAngleLimit)

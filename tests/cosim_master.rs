@@ -81,7 +81,7 @@ fn single_fmu_system_matches_the_core_library_bit_for_bit() {
                 row[0]
             );
         }
-        if let Some(sim) = unit.sim.as_mut() {
+        if let Some(sim) = unit.sim_mut() {
             sim.advance(0.01);
         }
     }

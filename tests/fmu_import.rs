@@ -175,7 +175,7 @@ fn every_output_matches_the_core_library_bit_for_bit() {
             compare_run(&mut inst, &mut core, h, steps);
             // The default experiment shows a recovery: the core says recovered by the end.
             let rec = core
-                .sim
+                .sim()
                 .map(|s| matches!(s.monitor.outcome, ipm::run::Outcome::Recovered { .. }));
             assert_eq!(
                 rec,
@@ -229,7 +229,7 @@ fn external_inputs_feed_through_at_the_same_instant() {
             "step {n}"
         );
         inst.do_step(t, 0.001, true).expect("step");
-        core.sim.as_mut().expect("sim").advance(0.001);
+        core.sim_mut().expect("sim").advance(0.001);
         t += 0.001;
     }
 }
@@ -255,8 +255,8 @@ fn two_instances_of_one_fmu_in_one_process_are_independent() {
         // Interleaved, b first: neither instance may see the other's state.
         b.do_step(t, 0.001, true).expect("b step");
         a.do_step(t, 0.001, true).expect("a step");
-        core_a.sim.as_mut().expect("sim").advance(0.001);
-        core_b.sim.as_mut().expect("sim").advance(0.001);
+        core_a.sim_mut().expect("sim").advance(0.001);
+        core_b.sim_mut().expect("sim").advance(0.001);
         t = n as f64 * 0.001;
         assert_eq!(sample_fmu(&mut a, &o), sample_core(&core_a, &o));
         assert_eq!(sample_fmu(&mut b, &o), sample_core(&core_b, &o));

@@ -99,6 +99,54 @@ fn every_model_stays_in_upright_equilibrium() {
     }
 }
 
+/// `rk4` integrates only a model's own states (`states()`, the first entries of the vector)
+/// and carries the rest over: right only if the model's derivative leaves the rest at zero, and
+/// its initial state and layout put nothing there. Checked away from equilibrium, under every
+/// input, and against the whole-vector RK4 formula written out here.
+#[test]
+fn every_model_keeps_to_its_own_states() {
+    let u = Input {
+        cop: 0.01,
+        tau_w: 0.5,
+        zdd: 0.3,
+        push: 2.0,
+    };
+    for kind in ModelKind::ALL {
+        let m = Model::new(kind, &Params::default()).expect("defaults are valid");
+        let n = m.states().len();
+        let mut s = m.initial_state(0.02, 0.1);
+        for (i, v) in s.iter_mut().enumerate().take(n) {
+            *v += 1e-3 * (i as f64 + 1.0);
+        }
+        assert!(s.iter().skip(n).all(|v| *v == 0.0), "{kind}: initial state");
+        let layout = m.layout();
+        for j in [layout.flywheel, layout.height].into_iter().flatten() {
+            assert!(j + 1 < n, "{kind}: layout index {j} outside its {n} states");
+        }
+        let d = m.derivative(&s, &u);
+        assert!(
+            d.iter().skip(n).all(|v| *v == 0.0),
+            "{kind}: derivative beyond its {n} states: {d:?}"
+        );
+        let h = 1e-3;
+        let k1 = m.derivative(&s, &u);
+        let k2 = m.derivative(&(s + k1 * (0.5 * h)), &u);
+        let k3 = m.derivative(&(s + k2 * (0.5 * h)), &u);
+        let k4 = m.derivative(&(s + k3 * h), &u);
+        let whole = s + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        let got = ipm::integrate::rk4(&m, &s, &u, h);
+        for i in 0..s.len() {
+            assert_eq!(
+                got[i].to_bits(),
+                whole[i].to_bits(),
+                "{kind}: entry {i}: {} vs {}",
+                got[i],
+                whole[i]
+            );
+        }
+    }
+}
+
 /// For every LIPM-type model `xi_dot = omega (xi - c)` with the CMP `c = p + tau/(m g)`, so
 /// under constant inputs `xi(t) - c = (xi(0) - c) exp(omega t)`: the capture point's closed form.
 #[test]

@@ -48,7 +48,7 @@ fn bench(c: &mut Criterion) {
         if let Err(e) = unit.initialize(0.0) {
             panic!("{name}: {e}");
         }
-        let start = unit.sim.unwrap_or_else(|| panic!("{name}: no simulator"));
+        let start = *unit.sim().unwrap_or_else(|| panic!("{name}: no simulator"));
         let mut sim = start;
         let mut k = 0u64;
         group.bench_function("core", |b| {

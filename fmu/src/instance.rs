@@ -313,9 +313,7 @@ impl Instance {
     /// Copying the unit rather than undoing what a build or refresh changed keeps this true for
     /// every unit, whatever memory it has or will have.
     fn prepare_outputs(&mut self, t: VarType, vrs: &[u32]) -> Result<bool, Failure> {
-        if !vrs.iter().any(|vr| self.run.unit.is_output(t, *vr)) {
-            return Ok(false);
-        }
+        // The phase first: it is two comparisons, the outputs' lookup one per reference.
         let want = if self.run.machine == Machine::InitializationMode {
             Scratch::Built
         } else if self.run.unit.is_initialized() && self.run.unit.has_pending_inputs() {
@@ -323,6 +321,9 @@ impl Instance {
         } else {
             return Ok(false);
         };
+        if !vrs.iter().any(|vr| self.run.unit.is_output(t, *vr)) {
+            return Ok(false);
+        }
         if self.scratch_is != want {
             self.scratch_is = Scratch::Stale;
             self.scratch.clone_from_unit(&self.run.unit);
@@ -421,6 +422,10 @@ impl Instance {
     /// Reads every Real output as `fmi2GetReal` would and pushes them at the current time.
     /// Allocation-free except once per batch; a failed read (none is expected) skips the sample.
     fn publish_sample(&mut self) {
+        // Checked before `take`, which would move the whole stream out and back at every step.
+        if self.stream.is_none() {
+            return;
+        }
         let Some(mut stream) = self.stream.take() else {
             return;
         };
@@ -465,11 +470,9 @@ impl Instance {
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> CallOutcome {
         let scratch = self.prepare_outputs(VarType::Real, vrs)?;
         let unit = self.reader(scratch);
-        if !vrs
-            .iter()
-            .any(|vr| telemetry_field(VarType::Real, *vr).is_some())
-        {
-            unit.get_reals(vrs, out)?;
+        // The unit's own references in one batch; it refuses `telemetry.*` ones, which the
+        // instance holds, so only then (or for an unknown one) go reference by reference.
+        if unit.get_reals(vrs, out).is_ok() {
             return Ok(Status::Ok);
         }
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {

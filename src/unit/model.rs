@@ -7,6 +7,7 @@
 //! the anchor re-expresses the state about the new pivot with the COM position and velocity
 //! kept (exact for the linear models), which lets a walking engine move the stance foot.
 
+use std::cell::OnceCell;
 use std::sync::OnceLock;
 
 mod row;
@@ -20,7 +21,7 @@ use super::{
 use crate::model::{BalanceModel, Input, State, StateVar};
 use crate::models::ModelKind;
 use crate::params::{Params, PARAMS};
-use crate::run::{Control, FallReason, InputError, Outcome, Simulator};
+use crate::run::{Control, FallReason, InputError, Outcome, Sample, Simulator};
 use crate::strategy::StrategySet;
 pub use row::{Flags, ModelRow, ModelValue, Observed};
 use table::variables_of;
@@ -74,14 +75,32 @@ pub struct ModelUnit {
     pub input: Input,
     /// World position of the pivot, m (`input.anchor`).
     pub anchor: f64,
-    /// The simulator, once initialised (its state relative to the anchor).
-    pub sim: Option<Simulator>,
+    /// The simulator, once initialised (its state relative to the anchor); read through
+    /// [`ModelUnit::sim`], changed through [`ModelUnit::sim_mut`] so that `sampled` follows.
+    sim: Option<Simulator>,
+    /// The simulator's sample as it is now, made on the first read after a change: a master
+    /// reads the outputs once or more per step, and each read would evaluate the controller and
+    /// the model's outputs again otherwise.
+    sampled: SampleMemo,
     /// The pivot and simulator state that anchor moves since the last step start from (`None`
     /// until the anchor moves). Every move re-expresses this state, not the one the previous
     /// move made, so a step depends on the last anchor set before it only, however many were
     /// set at that communication point (re-expressing twice rounds differently).
     pub moved_from: Option<(f64, State)>,
     variables: &'static VariableTable<Binding>,
+}
+
+/// A [`Sample`] computed from the simulator on first use, cleared by every change to it.
+///
+/// Equal whatever it holds (a unit's value is its configuration and simulator; the memo is
+/// only a copy of what they give), so units compare, clone and snapshot as before.
+#[derive(Debug, Clone, Default)]
+struct SampleMemo(OnceCell<Sample>);
+
+impl PartialEq for SampleMemo {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// What a unit holds while its own table is built from its start values.
@@ -93,6 +112,49 @@ fn table_of(kind: ModelKind) -> &'static VariableTable<Binding> {
         [const { OnceLock::new() }; ModelKind::COUNT];
     TABLES[kind as usize]
         .get_or_init(|| VariableTable::new(variables_of(&ModelUnit::without_table(kind))))
+}
+
+/// How the Real variable at a value reference is read: the table's binding resolved once per
+/// kind, so a read is one index and one call (`fmi2GetReal` reads every output per step).
+#[derive(Debug, Clone, Copy)]
+enum RealRead {
+    /// No Real variable of the unit's own: unknown, or a `telemetry.*` setting.
+    None,
+    /// A row of [`PARAMS`].
+    Param(usize),
+    /// A value the unit holds (initial condition, input).
+    Held(fn(&ModelUnit) -> f64),
+    /// An output of the simulation now.
+    Output(fn(&Observed) -> f64),
+    /// A model state (index into the state vector).
+    State(usize),
+}
+
+/// The Real reads of `kind`'s units by value reference, made from its table on first use.
+fn reads_of(kind: ModelKind) -> &'static [RealRead] {
+    static READS: [OnceLock<Vec<RealRead>>; ModelKind::COUNT] =
+        [const { OnceLock::new() }; ModelKind::COUNT];
+    READS[kind as usize].get_or_init(|| {
+        let reals = table_of(kind)
+            .rows()
+            .iter()
+            .filter(|v| v.var_type() == VarType::Real);
+        let mut reads =
+            vec![RealRead::None; reals.clone().map(|v| v.vr as usize + 1).max().unwrap_or(0)];
+        for v in reals {
+            reads[v.vr as usize] = match v.binding {
+                Binding::Param(i) => RealRead::Param(i),
+                Binding::Row(r) => match MODEL_ROWS[r].value {
+                    ModelValue::Real { get, .. } => RealRead::Held(get),
+                    ModelValue::Output(get) => RealRead::Output(get),
+                    _ => RealRead::None,
+                },
+                Binding::State(i) => RealRead::State(i),
+                Binding::Telemetry(_) => RealRead::None,
+            };
+        }
+        reads
+    })
 }
 
 impl Clone for ModelUnit {
@@ -107,6 +169,7 @@ impl Clone for ModelUnit {
             input: self.input,
             anchor: self.anchor,
             sim: self.sim,
+            sampled: self.sampled.clone(),
             moved_from: self.moved_from,
             variables: self.variables,
         }
@@ -123,6 +186,7 @@ impl Clone for ModelUnit {
         self.input = source.input;
         self.anchor = source.anchor;
         self.sim = source.sim;
+        self.sampled.clone_from(&source.sampled);
         self.moved_from = source.moved_from;
         self.variables = source.variables;
     }
@@ -144,6 +208,8 @@ pub fn parse_control(kind: ModelKind, text: &str) -> Result<Control, UnitError> 
 impl ModelUnit {
     /// A unit with every start value of its table.
     pub fn new(kind: ModelKind) -> Self {
+        // The read index is made with the unit, not at its first read: reads never allocate.
+        reads_of(kind);
         Self {
             variables: table_of(kind),
             ..Self::without_table(kind)
@@ -163,6 +229,7 @@ impl ModelUnit {
             input: Input::default(),
             anchor: 0.0,
             sim: None,
+            sampled: SampleMemo::default(),
             moved_from: None,
             variables: &NO_TABLE,
         }
@@ -173,6 +240,29 @@ impl ModelUnit {
         let model = crate::models::Model::new(self.kind, &self.params)
             .expect("default parameters are valid");
         model.states()
+    }
+
+    /// The simulator, once initialised.
+    pub fn sim(&self) -> Option<&Simulator> {
+        self.sim.as_ref()
+    }
+
+    /// The simulator to change, once initialised.
+    pub fn sim_mut(&mut self) -> Option<&mut Simulator> {
+        self.sampled.0.take();
+        self.sim.as_mut()
+    }
+
+    /// Replaces the simulator (`None`: back to not initialised).
+    pub fn set_sim(&mut self, sim: Option<Simulator>) {
+        self.sampled.0.take();
+        self.sim = sim;
+    }
+
+    /// The simulator's sample now (made once per change of the simulator).
+    fn sample(&self) -> Option<&Sample> {
+        let sim = self.sim.as_ref()?;
+        Some(self.sampled.0.get_or_init(|| sim.sample()))
     }
 
     /// The unit's variable table.
@@ -197,25 +287,38 @@ impl ModelUnit {
         let control = parse_control(self.kind, &self.strategy)?;
         let mut sim = Simulator::new(self.kind, self.params, control, self.x0, self.xd0, t0)?;
         sim.set_external(self.relative_input())?;
-        self.sim = Some(sim);
+        self.set_sim(Some(sim));
         self.moved_from = None;
         Ok(())
     }
 
     /// Reads a Real variable.
     pub fn get_real(&self, vr: u32) -> Result<f64, UnitError> {
-        let var = self.find(VarType::Real, vr)?;
-        Ok(self.real_value(var.binding, &mut None))
+        let mut x = [0.0];
+        self.get_reals(&[vr], &mut x)?;
+        Ok(x[0])
     }
 
     /// Reads several Real variables into `out` (same length as `vrs`, any order, duplicates
     /// allowed), evaluating the controller and outputs at most once for the whole batch.
     /// On an unknown reference the values before it are written and the error names it.
     pub fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), UnitError> {
-        let mut cache = None;
+        let reads = reads_of(self.kind);
+        let mut observed = None;
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            let var = self.find(VarType::Real, *vr)?;
-            *slot = self.real_value(var.binding, &mut cache);
+            let read = usize::try_from(*vr).ok().and_then(|i| reads.get(i));
+            *slot = match read {
+                Some(RealRead::Output(get)) => get(observed.get_or_insert_with(|| self.observe())),
+                Some(RealRead::Held(get)) => get(self),
+                Some(RealRead::Param(i)) => PARAMS[*i].get(&self.params),
+                Some(RealRead::State(i)) => self.sim.as_ref().map_or(0.0, |s| s.state[*i]),
+                // Not a Real of this unit: the table's lookup says why (unknown, or held by the
+                // FMU instance).
+                None | Some(RealRead::None) => {
+                    self.find(VarType::Real, *vr)?;
+                    0.0
+                }
+            };
         }
         Ok(())
     }
@@ -232,27 +335,10 @@ impl ModelUnit {
     /// before initialisation) and the anchor.
     fn observe(&self) -> Observed {
         let mut o = self
-            .sim
-            .as_ref()
-            .map_or_else(Observed::default, |s| Observed::of_sample(&s.sample()));
+            .sample()
+            .map_or_else(Observed::default, Observed::of_sample);
         o.anchor = self.anchor;
         o
-    }
-
-    /// The value of the Real row bound to `binding`; outputs come from `cache`, filled on first
-    /// use. Infallible once the row is found, so a batch read returns no `Result` per value.
-    #[inline]
-    fn real_value(&self, binding: Binding, cache: &mut Option<Observed>) -> f64 {
-        match binding {
-            Binding::Param(i) => PARAMS[i].get(&self.params),
-            Binding::Row(r) => match MODEL_ROWS[r].value {
-                ModelValue::Real { get, .. } => get(self),
-                ModelValue::Output(get) => get(cache.get_or_insert_with(|| self.observe())),
-                _ => 0.0,
-            },
-            Binding::State(i) => self.sim.as_ref().map_or(0.0, |s| s.state[i]),
-            Binding::Telemetry(_) => 0.0,
-        }
     }
 
     /// Reads a Boolean variable.
@@ -282,6 +368,7 @@ impl ModelUnit {
         if anchor == old {
             return;
         }
+        self.sampled.0.take();
         if let Some(sim) = self.sim.as_mut() {
             let (from, s) = *self.moved_from.get_or_insert((old, sim.state));
             if anchor == from {
@@ -326,7 +413,7 @@ impl ModelUnit {
                     }
                     set(self, value);
                     let u = self.relative_input();
-                    if let Some(sim) = self.sim.as_mut() {
+                    if let Some(sim) = self.sim_mut() {
                         sim.set_external(u)?;
                     }
                 } else {
@@ -391,11 +478,11 @@ impl ModelUnit {
     /// internal step that detected it, so outputs and time are the fall's. Allocation-free.
     pub fn do_step(&mut self, h: f64) -> Result<StepReport, UnitError> {
         let stop_on_fall = self.stop_on_fall;
-        let Some(sim) = self.sim.as_mut() else {
-            return Err(UnitError::NotInitialized);
-        };
         // The step starts from the state as the anchor set last left it.
         self.moved_from = None;
+        let Some(sim) = self.sim_mut() else {
+            return Err(UnitError::NotInitialized);
+        };
         let ends_run = |reason: FallReason| stop_on_fall || reason == FallReason::NotFinite;
         if let Outcome::Fallen { time, reason } = sim.monitor.outcome {
             if ends_run(reason) {

@@ -214,7 +214,7 @@ fn encode_unit(unit: &ModelUnit, out: &mut Vec<u8>) {
     w.bool(unit.stop_on_fall);
     w.put(&unit.input);
     w.f64(unit.anchor);
-    match &unit.sim {
+    match unit.sim() {
         Some(sim) => {
             w.bool(true);
             encode_simulator(&mut w, sim);
@@ -262,11 +262,11 @@ fn decode_unit(bytes: &[u8], template: &ModelUnit) -> Result<ModelUnit, CodecErr
     unit.input = r.get("inputs")?;
     finite_input(&unit.input, "inputs")?;
     unit.anchor = r.finite("anchor")?;
-    unit.sim = if r.bool("simulator present")? {
+    unit.set_sim(if r.bool("simulator present")? {
         Some(decode_simulator(&mut r, kind)?)
     } else {
         None
-    };
+    });
     unit.moved_from = if r.bool("anchor move present")? {
         let anchor = r.finite("anchor moved from")?;
         let mut state = crate::model::State::zeros();
@@ -291,7 +291,7 @@ mod tests {
             let mut unit = ModelUnit::new(kind);
             unit.anchor = 0.03;
             unit.initialize(0.25).ok();
-            if let Some(sim) = unit.sim.as_mut() {
+            if let Some(sim) = unit.sim_mut() {
                 sim.advance(0.1234);
             }
             // An anchor moved since the last step (its origin is part of the state).
