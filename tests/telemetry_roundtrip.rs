@@ -56,7 +56,7 @@ fn read_mcap(path: &PathBuf) -> Vec<(String, serde_json::Value, u64, u64)> {
         .expect("an MCAP file")
         .map(|m| {
             let m = m.expect("a message");
-            let value = if m.channel.topic.contains("/state/") {
+            let value = if m.channel.topic.ends_with("/state") {
                 let names: Vec<String> =
                     serde_json::from_str(&m.channel.metadata["signals"]).expect("signal names");
                 let values = decode_flat(&m.data).expect("a flat protobuf message");
@@ -78,35 +78,16 @@ fn read_mcap(path: &PathBuf) -> Vec<(String, serde_json::Value, u64, u64)> {
         .collect()
 }
 
-/// The samples of one unit: the k-th message of each group channel, merged.
+/// The samples of one unit: the messages of its state channel `topic`, in order.
 fn samples_of(
     msgs: &[(String, serde_json::Value, u64, u64)],
-    prefix: &str,
+    topic: &str,
 ) -> Vec<serde_json::Value> {
-    let mut groups: std::collections::BTreeMap<&str, Vec<&serde_json::Value>> = Default::default();
-    for (topic, v, log, publish) in msgs {
-        if topic.starts_with(prefix) {
+    msgs.iter()
+        .filter(|m| m.0 == topic)
+        .map(|(_, v, log, publish)| {
             assert_eq!(log, publish, "log_time = publish_time");
-            groups.entry(topic).or_default().push(v);
-        }
-    }
-    let n = groups.values().map(Vec::len).max().unwrap_or(0);
-    assert!(
-        groups.values().all(|g| g.len() == n),
-        "every group has every sample"
-    );
-    (0..n)
-        .map(|k| {
-            let mut obj = serde_json::Map::new();
-            for g in groups.values() {
-                if let serde_json::Value::Object(m) = g[k] {
-                    if let Some(t) = obj.get("time") {
-                        assert_eq!(Some(t), m.get("time"), "one time per sample");
-                    }
-                    obj.extend(m.clone());
-                }
-            }
-            serde_json::Value::Object(obj)
+            v.clone()
         })
         .collect()
 }
@@ -167,18 +148,14 @@ fn every_published_sample_reaches_mcap_with_the_simulations_values() {
     let topics: std::collections::BTreeSet<&str> = msgs
         .iter()
         .map(|m| m.0.as_str())
-        .filter(|t| t.starts_with("ipm/t1/lipm/state/"))
+        .filter(|t| t.starts_with("ipm/t1/lipm/state"))
         .collect();
+    // One state channel, one message per sample.
     assert_eq!(
         topics.into_iter().collect::<Vec<_>>(),
-        [
-            "ipm/t1/lipm/state/applied",
-            "ipm/t1/lipm/state/com",
-            "ipm/t1/lipm/state/input",
-            "ipm/t1/lipm/state/main"
-        ]
+        ["ipm/t1/lipm/state"]
     );
-    let states = samples_of(&msgs, "ipm/t1/lipm/state/");
+    let states = samples_of(&msgs, "ipm/t1/lipm/state");
     assert_eq!(states.len(), expected.len());
     for (v, s) in states.iter().zip(&expected) {
         assert_eq!(v["time"].as_f64(), Some(s.time));
@@ -286,11 +263,11 @@ fn a_killed_recording_keeps_its_checkpointed_chunks_and_recovers() {
 
     let out = dir.path().join("fixed.mcap");
     let r = recover_mcap(&path, &out).expect("recovers");
-    // Two group channels (com, main): two messages per sample.
-    assert_eq!(r.messages, 40_000, "{r:?}");
+    // One message per sample.
+    assert_eq!(r.messages, 20_000, "{r:?}");
     assert!(r.metadata >= 1);
     let msgs = read_mcap(&r.path);
-    assert_eq!(samples_of(&msgs, "ipm/r/u/state/").len(), 20_000);
+    assert_eq!(samples_of(&msgs, "ipm/r/u/state").len(), 20_000);
     // The salvaged file is complete: it has a summary.
     let bytes = std::fs::read(&r.path).expect("read");
     assert!(mcap::Summary::read(&bytes).expect("summary").is_some());
@@ -383,7 +360,7 @@ fn malformed_and_foreign_messages_are_counted_and_skipped() {
     assert_eq!(s.missing_messages, 2, "seq 1 and 2 never came");
     let files = ingest.finish().expect("finish");
     let msgs = read_mcap(&files[0]);
-    assert_eq!(samples_of(&msgs, "ipm/r/u/state/").len(), 10);
+    assert_eq!(samples_of(&msgs, "ipm/r/u/state").len(), 10);
     assert!(msgs.iter().all(|m| m.0.starts_with("ipm/r/u/")));
 }
 
@@ -516,7 +493,7 @@ fn hostile_messages_never_stop_a_recording_or_lose_a_valid_sample() {
     assert!(s.malformed > 10_000 && s.foreign > 0, "{s:?}");
     let files = ingest.finish().expect("finish");
     let msgs = read_mcap(&files[0]);
-    let v = samples_of(&msgs, "ipm/r/v/state/");
+    let v = samples_of(&msgs, "ipm/r/v/state");
     assert_eq!(
         v.len() as u64,
         good * 10,
@@ -592,7 +569,7 @@ fn a_hostile_zenoh_peer_cannot_spoil_a_recording() {
     // Zenoh may drop some of a flood (its default congestion control): most arrive.
     assert!(rstats.malformed + rstats.foreign > 500, "{rstats:?}");
     let msgs = read_mcap(&files[0]);
-    let states = samples_of(&msgs, "ipm/t2/lipm/state/");
+    let states = samples_of(&msgs, "ipm/t2/lipm/state");
     assert_eq!(states.len(), expected.len());
     for (v, s) in states.iter().zip(&expected) {
         assert_eq!(v["time"].as_f64(), Some(s.time));

@@ -3,13 +3,12 @@
 //! MCAP file with the same layout, plots and 3D scene as the `.rrd` written beside it.
 //!
 //! What is read: the `params` metadata records (a unit's announcement), the state channels
-//! `ipm/<run>/<unit>/state/<group>` (protobuf, the group's signals named in the channel's
-//! `signals` metadata) and the event channels `ipm/<run>/<unit>/event` (JSON). The Foxglove
+//! `ipm/<run>/<unit>/state` (protobuf, the signals named in the channel's `signals` metadata;
+//! the per-group channels `.../state/<group>` of older files too) and the event channels `ipm/<run>/<unit>/event` (JSON). The Foxglove
 //! channels (`scene`, `log`, `tf`) are skipped: they are drawn again from the states. Units on
 //! shared channels (`ipm/<run>/units/...`, a study's grid) are told apart by the unit each
-//! message names. A sample's
-//! group messages are written one after another at the same time, so a unit's sample is complete
-//! when a message of that unit arrives at another time. A file cut short (a crash) is read up to
+//! message names. A sample may span several messages of one time (the group channels of older
+//! files), so a unit's sample is complete when a message of that unit arrives at another time. A file cut short (a crash) is read up to
 //! its first damaged record; what was read is kept and the reason is reported.
 
 use std::collections::{BTreeMap, HashMap};
@@ -169,7 +168,13 @@ fn announcement(m: &mcap::records::Metadata) -> Option<RunParams> {
     })
 }
 
-/// The unit and group signals of a state channel, from its metadata.
+/// Whether a topic is a state channel's: `.../state` (one message per sample), or
+/// `.../state/<group>` as in files written before it (one message per sample and group).
+fn is_state_topic(topic: &str) -> bool {
+    topic.ends_with("/state") || topic.contains("/state/")
+}
+
+/// The unit and signals of a state channel, from its metadata.
 fn state_channel_meta(meta: &BTreeMap<String, String>) -> Option<((String, String), Vec<Signal>)> {
     let names: Vec<String> = serde_json::from_str(meta.get("signals")?).ok()?;
     let units: BTreeMap<String, String> = meta
@@ -296,7 +301,7 @@ impl Replay<'_> {
             return Ok(());
         }
         let channel = self.states.entry(m.channel.id).or_insert_with(|| {
-            if m.channel.message_encoding != "protobuf" || !topic.contains("/state/") {
+            if m.channel.message_encoding != "protobuf" || !is_state_topic(topic) {
                 return None;
             }
             let ((run, unit), signals) = state_channel_meta(meta)?;
@@ -627,8 +632,8 @@ mod tests {
                 .map(|c| c.metadata["unit"].clone())
                 .collect()
         };
-        assert_eq!(own("/state/").len(), OWN_CHANNEL_UNITS);
-        assert_eq!(own("/state/"), own("/event"));
+        assert_eq!(own("/state").len(), OWN_CHANNEL_UNITS);
+        assert_eq!(own("/state"), own("/event"));
         assert_eq!((read.samples, read.events), (10 * n as u64, n as u64));
         let mut seen = std::collections::HashSet::new();
         for b in &got.states {

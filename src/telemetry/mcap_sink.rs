@@ -1,20 +1,21 @@
-//! MCAP recording: zstd chunks, one channel per unit and signal group, protobuf messages.
+//! MCAP recording: zstd chunks, one state channel per unit, protobuf messages.
 //!
-//! Channels: `ipm/<run>/<unit>/state/<group>`, one per signal group of a unit (the text of a
-//! signal name before its first dot: `com.x` and `com.xd` go to `.../state/com`; signals
-//! without a dot to `.../state/main`), one protobuf message per sample with `time` and the
-//! group's fields (schema encoding `protobuf`, a `FileDescriptorSet`; see [`super::protobuf`]),
-//! `ipm/<run>/<unit>/event` (JSON with a `jsonschema`) and the same events as Foxglove's
+//! Channels: `ipm/<run>/<unit>/state`, one protobuf message `ipm.State` per sample with `time`
+//! and every signal of the unit as a flat `double` field (`com.x` is the field `com_x`; schema
+//! encoding `protobuf`, a `FileDescriptorSet`; see [`super::protobuf`]). One message per sample
+//! rather than one per signal group: each message costs a 16-byte index entry outside the
+//! compressed chunk and a record header inside it, which made about half of a file's bytes.
+//! Beside it: `ipm/<run>/<unit>/event` (JSON with a `jsonschema`) and the same events as Foxglove's
 //! well-known `foxglove.Log` on `ipm/<run>/<unit>/log` (Foxglove's Log panel lists them), and,
 //! for units with `com.x` and `com.z`, their 3D scene ([`super::scene`]: body, foot, labelled
 //! points, push, capture band) as a `foxglove.SceneUpdate` on `ipm/<run>/<unit>/scene` every
 //! 10 ms of simulation time (the 3D panel; see [`super::foxglove_msgs`]), and for a walking
 //! robot its links' `foxglove.FrameTransforms` on `ipm/<run>/<unit>/tf` (the URDF written
-//! beside the recording then moves in Foxglove's 3D panel). Channel metadata: `run`, `unit`, `group`, `signals` (the original
-//! names, in field order after `time`) and `units`.
+//! beside the recording then moves in Foxglove's 3D panel). Channel metadata: `run`, `unit`,
+//! `signals` (the original names, in field order after `time`) and `units`.
 //! Beyond [`OWN_CHANNEL_UNITS`] units (a study's whole grid) the next units share channels per
-//! run, signal list and group: `ipm/<run>/units/state/<group>` (metadata `unit` = `units`,
-//! `shared` = `true`), each
+//! run and signal list: `ipm/<run>/units/state` (message `ipm.StateUnits`, metadata `unit` =
+//! `units`, `shared` = `true`), each
 //! message ending with a `string` field naming its unit ([`FlatMessage::shared`]), events on
 //! `ipm/<run>/units/event` (JSON with `unit`) and `.../units/log`, and no scene.
 //! `log_time = publish_time =` simulation time in ns, so Foxglove and PlotJuggler plot on the
@@ -33,7 +34,7 @@ use serde_json::{json, Value};
 
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
 
-use super::format::{signal_groups, time_nanos, Event, EventKind, RunParams, Signal, StateBatch};
+use super::format::{time_nanos, Event, EventKind, RunParams, Signal, StateBatch};
 use super::foxglove_msgs::{encode, event_log, frame_transforms, scene_update, schema};
 use super::keys::{key, StreamKind};
 use super::mcap_writer::McapWriter;
@@ -53,19 +54,13 @@ fn quoted(s: &str) -> String {
     serde_json::to_string(s).unwrap_or_else(|_| "\"?\"".into())
 }
 
-/// `com` -> `Com`: the protobuf message name of a group.
-fn message_name(group: &str) -> String {
-    let mut c = group.chars();
-    match c.next() {
-        Some(f) => f.to_ascii_uppercase().to_string() + c.as_str(),
-        None => String::new(),
-    }
-}
+/// The protobuf message of a state channel: `ipm.State` (`ipm.StateUnits` when shared).
+const STATE_MESSAGE: &str = "State";
 
-/// One group channel of a unit: its id, its columns and its message type.
-struct GroupChannel {
+/// The state channel of a unit (or of the units sharing it): its id and its message type,
+/// whose fields after `time` are the signals in column order.
+struct StateChannel {
     id: u16,
-    columns: Vec<usize>,
     message: FlatMessage,
 }
 
@@ -98,7 +93,9 @@ pub struct McapSink<W: Write = BufWriter<File>> {
     /// Per unit: its signal list (the first one it sent) and where its samples go.
     states: HashMap<(String, String), (Vec<Signal>, Layout)>,
     /// Channels units share (beyond [`OWN_CHANNEL_UNITS`]): per run and signal list.
-    shared: Vec<SharedChannels>,
+    shared: Vec<StateChannel>,
+    /// Which of `shared` serves a run and signal list (a lookup per new unit: a grid has many).
+    shared_index: HashMap<(String, Vec<Signal>), usize>,
     /// Per unit: the JSON event channel and its `foxglove.Log` twin (shared ones too).
     events: HashMap<(String, String), (u16, u16)>,
     /// Per run: the event channels units share.
@@ -134,8 +131,8 @@ pub struct Refused {
     pub first: Option<String>,
 }
 
-/// Channels kept free for a unit's event, log, scene and frame (`tf`) channels when its state channels are
-/// added, so a unit that is recorded gets all of its channels.
+/// Channels kept free for a unit's event, log, scene and frame (`tf`) channels when its state
+/// channel is added, so a unit that is recorded gets all of its channels.
 const PER_UNIT_EXTRA: usize = 4;
 
 /// The `unit` of shared channels (their topics are `ipm/<run>/units/...`); each message names
@@ -145,25 +142,18 @@ pub const SHARED_UNIT: &str = "units";
 /// `units` too, so the topic alone does not tell.
 pub const SHARED_KEY: &str = "shared";
 
-/// Units recorded on channels of their own (each about 7: its groups, events, log, scene);
-/// later units share one channel per run, signal list and group (`ipm/<run>/units/...`, the unit
+/// Units recorded on channels of their own (each 4 or 5: state, events, log, scene, frames);
+/// later units share one channel per run and signal list (`ipm/<run>/units/...`, the unit
 /// a field of every message) and have no scene, so a study's whole grid fits the 65535
 /// channels MCAP allows.
 pub const OWN_CHANNEL_UNITS: usize = 1000;
 
 /// Where a unit's samples go.
 enum Layout {
-    /// Channels of its own.
-    Own(Vec<GroupChannel>),
+    /// A channel of its own.
+    Own(StateChannel),
     /// An entry of `McapSink::shared`.
     Shared(usize),
-}
-
-/// Group channels that units of one run with one signal list share.
-struct SharedChannels {
-    run: String,
-    signals: Vec<Signal>,
-    channels: Vec<GroupChannel>,
 }
 
 impl McapSink<BufWriter<File>> {
@@ -204,6 +194,7 @@ impl<W: Write> McapSink<W> {
             path,
             states: HashMap::new(),
             shared: Vec::new(),
+            shared_index: HashMap::new(),
             events: HashMap::new(),
             shared_events: HashMap::new(),
             own_units: 0,
@@ -390,91 +381,72 @@ impl<W: Write> McapSink<W> {
     /// [`OWN_CHANNEL_UNITS`] units have them (and they fit), else the channels its run's units
     /// with the same signals share; `None` when not even those fit.
     fn layout_of(&mut self, b: &StateBatch) -> Result<Option<Layout>, TelemetryError> {
-        let groups = signal_groups(&b.signals).len();
         // A unit whose events came first already holds its place among the units with
         // channels of their own.
         let placed = self.events.contains_key(&(b.run.clone(), b.unit.clone()));
         if (placed || self.own_units < OWN_CHANNEL_UNITS)
-            && self.writer()?.channels_left() >= groups + PER_UNIT_EXTRA
+            && self.writer()?.channels_left() > PER_UNIT_EXTRA
         {
-            let channels = self.add_state_channels(b, false)?;
+            let channel = self.add_state_channel(b, false)?;
             if !placed {
                 self.own_units += 1;
             }
-            return Ok(Some(Layout::Own(channels)));
+            return Ok(Some(Layout::Own(channel)));
         }
-        if let Some(i) = self
-            .shared
-            .iter()
-            .position(|s| s.run == b.run && s.signals == b.signals)
-        {
+        let shared_key = (b.run.clone(), b.signals.clone());
+        if let Some(&i) = self.shared_index.get(&shared_key) {
             return Ok(Some(Layout::Shared(i)));
         }
-        if self.writer()?.channels_left() < groups + 2 {
+        if self.writer()?.channels_left() < 3 {
             return Ok(None);
         }
-        let channels = self.add_state_channels(b, true)?;
-        self.shared.push(SharedChannels {
-            run: b.run.clone(),
-            signals: b.signals.clone(),
-            channels,
-        });
+        let channel = self.add_state_channel(b, true)?;
+        self.shared.push(channel);
+        self.shared_index.insert(shared_key, self.shared.len() - 1);
         Ok(Some(Layout::Shared(self.shared.len() - 1)))
     }
 
-    /// Adds the group channels of a signal list of a unit (with `shared`, of every unit of its
-    /// run with that signal list: `ipm/<run>/units/state/<group>`, the unit in each message).
-    fn add_state_channels(
+    /// Adds the state channel of a unit (with `shared`, of every unit of its run with that
+    /// signal list: `ipm/<run>/units/state`, the unit in each message).
+    fn add_state_channel(
         &mut self,
         b: &StateBatch,
         shared: bool,
-    ) -> Result<Vec<GroupChannel>, TelemetryError> {
-        let mut out = Vec::new();
-        for (group, fields) in signal_groups(&b.signals) {
-            let names: Vec<&str> = fields.iter().map(|(f, _)| *f).collect();
-            let message = if shared {
-                FlatMessage::shared(&message_name(group), &names)
-            } else {
-                FlatMessage::new(&message_name(group), &names)
-            };
-            let signals: Vec<&str> = fields
-                .iter()
-                .map(|(_, c)| b.signals[*c].name.as_str())
-                .collect();
-            let units: BTreeMap<&str, &str> = fields
-                .iter()
-                .map(|(_, c)| (b.signals[*c].name.as_str(), b.signals[*c].si_unit.as_str()))
-                .collect();
-            let unit = if shared { SHARED_UNIT } else { b.unit.as_str() };
-            let mut meta = BTreeMap::from([
-                ("run".to_string(), b.run.clone()),
-                ("unit".to_string(), unit.to_string()),
-                ("group".to_string(), group.to_string()),
-                (
-                    "signals".to_string(),
-                    serde_json::to_string(&signals).unwrap_or_default(),
-                ),
-                (
-                    "units".to_string(),
-                    serde_json::to_string(&units).unwrap_or_default(),
-                ),
-            ]);
-            if shared {
-                meta.insert(SHARED_KEY.to_string(), "true".to_string());
-            }
-            let topic = format!("{}/{group}", key(&b.run, unit, StreamKind::State));
-            let w = self.writer()?;
-            let sid = w.add_schema(&message.full_name, "protobuf", &message.descriptor_set());
-            let id = w
-                .add_channel(sid, &topic, "protobuf", meta)
-                .map_err(|e| self.fail(e))?;
-            out.push(GroupChannel {
-                id,
-                columns: fields.iter().map(|(_, c)| *c).collect(),
-                message,
-            });
+    ) -> Result<StateChannel, TelemetryError> {
+        let names: Vec<&str> = b.signals.iter().map(|s| s.name.as_str()).collect();
+        let message = if shared {
+            FlatMessage::shared(STATE_MESSAGE, &names)
+        } else {
+            FlatMessage::new(STATE_MESSAGE, &names)
+        };
+        let units: BTreeMap<&str, &str> = b
+            .signals
+            .iter()
+            .map(|s| (s.name.as_str(), s.si_unit.as_str()))
+            .collect();
+        let unit = if shared { SHARED_UNIT } else { b.unit.as_str() };
+        let mut meta = BTreeMap::from([
+            ("run".to_string(), b.run.clone()),
+            ("unit".to_string(), unit.to_string()),
+            (
+                "signals".to_string(),
+                serde_json::to_string(&names).unwrap_or_default(),
+            ),
+            (
+                "units".to_string(),
+                serde_json::to_string(&units).unwrap_or_default(),
+            ),
+        ]);
+        if shared {
+            meta.insert(SHARED_KEY.to_string(), "true".to_string());
         }
-        Ok(out)
+        let topic = key(&b.run, unit, StreamKind::State);
+        let w = self.writer()?;
+        let sid = w.add_schema(&message.full_name, "protobuf", &message.descriptor_set());
+        let id = w
+            .add_channel(sid, &topic, "protobuf", meta)
+            .map_err(|e| self.fail(e))?;
+        Ok(StateChannel { id, message })
     }
 }
 
@@ -525,28 +497,25 @@ impl<W: Write> Sink for McapSink<W> {
                 }
             },
         };
-        let (channels, unit) = match &layout {
-            Layout::Own(channels) => (channels, None),
-            Layout::Shared(i) => (&self.shared[*i].channels, Some(b.unit.as_str())),
+        let (c, unit) = match &layout {
+            Layout::Own(channel) => (channel, None),
+            Layout::Shared(i) => (&self.shared[*i], Some(b.unit.as_str())),
         };
         let mut buf = std::mem::take(&mut self.buf);
         let mut result = Ok(());
-        'rows: for row in 0..b.len() {
+        for row in 0..b.len() {
             let t = time_nanos(b.time[row]);
-            for c in channels {
-                let values = std::iter::once(b.time[row])
-                    .chain(c.columns.iter().map(|&col| b.values[col][row]));
-                match unit {
-                    None => c.message.encode(&mut buf, values),
-                    Some(unit) => c.message.encode_shared(&mut buf, values, unit),
-                }
-                let Some(w) = self.writer.as_mut() else {
-                    break 'rows;
-                };
-                if let Err(e) = w.message(c.id, t, t, &buf) {
-                    result = Err(e);
-                    break 'rows;
-                }
+            let values = std::iter::once(b.time[row]).chain(b.values.iter().map(|col| col[row]));
+            match unit {
+                None => c.message.encode(&mut buf, values),
+                Some(unit) => c.message.encode_shared(&mut buf, values, unit),
+            }
+            let Some(w) = self.writer.as_mut() else {
+                break;
+            };
+            if let Err(e) = w.message(c.id, t, t, &buf) {
+                result = Err(e);
+                break;
             }
         }
         self.buf = buf;
@@ -741,22 +710,31 @@ mod tests {
         let mut sink = McapSink::create(&dir.path().join("rec.mcap")).unwrap();
         let good = batch("good", &["com.x".to_string()]);
         sink.state(&good).unwrap();
-        let huge: Vec<String> = (0..70_000).map(|i| format!("g{i}.x")).collect();
-        sink.state(&batch("hostile", &huge)).unwrap();
         sink.state(&batch("good", &["zmp".to_string()])).unwrap();
+        assert_eq!(sink.refused().batches, 1);
+        // A peer announcing a new run in every batch: each needs a channel, until none is left.
+        let hostile = 66_000;
+        for i in 0..hostile {
+            let mut b = batch("hostile", &["com.x".to_string()]);
+            b.run = format!("h{i}");
+            sink.state(&b).unwrap();
+        }
+        let over = sink.refused().batches - 1;
+        assert!(over > 0, "the channels ran out");
+        assert_eq!(sink.refused().samples, over + 1);
         sink.state(&good).unwrap();
-        assert_eq!(sink.refused().batches, 2);
-        assert_eq!(sink.refused().samples, 2);
         let path = sink.finish().unwrap();
         let bytes = std::fs::read(path).unwrap();
         let msgs: Vec<_> = mcap::MessageStream::new(&bytes)
             .unwrap()
             .collect::<Result<_, _>>()
             .unwrap();
-        assert_eq!(msgs.len(), 2);
-        assert!(msgs
+        let good_msgs = msgs
             .iter()
-            .all(|m| m.channel.topic == "ipm/r/good/state/com"));
+            .filter(|m| m.channel.topic == "ipm/r/good/state")
+            .count();
+        assert_eq!(good_msgs, 2);
+        assert_eq!(msgs.len() as u64, 2 + hostile - over);
         let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
         let index = summary
             .metadata_indexes
@@ -764,11 +742,11 @@ mod tests {
             .find(|m| m.name == "refused")
             .expect("a refused record");
         let refused = mcap::read::metadata(&bytes, index).unwrap();
-        assert_eq!(refused.metadata["batches"], "2");
+        assert_eq!(refused.metadata["batches"], (over + 1).to_string());
     }
 
     #[test]
-    fn one_protobuf_channel_per_group_with_the_signal_names() {
+    fn one_protobuf_message_per_sample_with_every_signal() {
         let signals = vec![
             Signal::new("com.x", "m"),
             Signal::new("zmp", "m"),
@@ -796,27 +774,26 @@ mod tests {
             .collect::<Result<_, _>>()
             .unwrap();
         let topics: Vec<&str> = msgs.iter().map(|m| m.channel.topic.as_str()).collect();
+        // One message per sample, every signal in it.
+        assert_eq!(topics, ["ipm/r/u/state", "ipm/r/u/state"]);
+        let first = &msgs[0];
         assert_eq!(
-            topics,
-            [
-                "ipm/r/u/state/com",
-                "ipm/r/u/state/main",
-                "ipm/r/u/state/com",
-                "ipm/r/u/state/main"
-            ]
+            first.channel.metadata["signals"],
+            r#"["com.x","zmp","com.xd","fallen"]"#
         );
-        let com = &msgs[0];
-        assert_eq!(com.channel.metadata["signals"], r#"["com.x","com.xd"]"#);
-        assert_eq!(com.channel.message_encoding, "protobuf");
-        let schema = com.channel.schema.as_ref().unwrap();
+        assert_eq!(first.channel.message_encoding, "protobuf");
+        let schema = first.channel.schema.as_ref().unwrap();
         assert_eq!(
             (schema.name.as_str(), schema.encoding.as_str()),
-            ("ipm.Com", "protobuf")
+            ("ipm.State", "protobuf")
         );
-        // time, x, xd: three tagged doubles.
-        assert_eq!(com.data.len(), 27);
-        assert_eq!(com.data[19..27], (-1.0f64).to_le_bytes());
-        assert_eq!(msgs[1].channel.metadata["group"], "main");
-        assert_eq!(msgs[2].log_time, 750_000_000);
+        // time and the four signals: five tagged doubles, in column order.
+        assert_eq!(first.data.len(), 45);
+        assert_eq!(first.data[1..9], 0.5f64.to_le_bytes());
+        assert_eq!(first.data[28..36], (-1.0f64).to_le_bytes());
+        assert_eq!(msgs[1].log_time, 750_000_000);
+        let (values, unit) = crate::telemetry::protobuf::decode_flat_shared(&msgs[1].data).unwrap();
+        assert_eq!(values, [0.75, 0.5, 1.0, -2.0, 1.0]);
+        assert_eq!(unit, None);
     }
 }

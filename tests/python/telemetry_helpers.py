@@ -245,30 +245,25 @@ def mcap_messages(path, seeking=True):
             for schema, channel, message in _iter_mcap(path, seeking)]
 
 
+def is_state_topic(topic):
+    """A state channel: `.../state`, one protobuf message per sample with every signal."""
+    return topic.endswith("/state")
+
+
 def mcap_samples(path, seeking=True):
     """{(run, unit): [sample, ...]} of an MCAP file written by ipm: each unit's samples in
     order, each a dict {"time": t, "com.x": ..., "zmp": ..., ...} with the signal names of the
-    variable tables. A unit has one protobuf channel per signal group,
-    `ipm/<run>/<unit>/state/<group>` (metadata `run`, `unit`, `signals`: the names of the
-    fields after `time`); the k-th messages of its group channels make its k-th sample."""
-    groups = {}  # (run, unit) -> {topic: [partial sample, ...]}
+    variable tables. A unit has one protobuf state channel, `ipm/<run>/<unit>/state`
+    (metadata `run`, `unit`, `signals`: the names of the fields after `time`), one message per
+    sample (units sharing `ipm/<run>/units/state` name theirs in each message)."""
+    out = {}
     for schema, channel, message in _iter_mcap(path, seeking):
-        if channel.message_encoding != "protobuf" or "/state/" not in channel.topic:
+        if channel.message_encoding != "protobuf" or not is_state_topic(channel.topic):
             continue
         row = _decode_mcap_message(schema, channel, message.data)
         key = (channel.metadata["run"], row.pop("unit", None) or channel.metadata["unit"])
         assert message.log_time == message.publish_time, channel.topic
-        groups.setdefault(key, {}).setdefault(channel.topic, []).append(row)
-    out = {}
-    for key, channels in groups.items():
-        lengths = {len(rows) for rows in channels.values()}
-        assert len(lengths) == 1, f"{key}: group channels of different lengths {lengths}"
-        merged = [{} for _ in range(lengths.pop())]
-        for rows in channels.values():
-            for m, row in zip(merged, rows):
-                assert m.get("time", row["time"]) == row["time"], "one time per sample"
-                m.update(row)
-        out[key] = merged
+        out.setdefault(key, []).append(row)
     return out
 
 

@@ -58,8 +58,9 @@ def test_mcap_holds_one_sample_per_step_equal_to_the_study(recorded):
         times = [m["time"] for m in states]
         assert times[0] == 0.0 and times[-1] == pytest.approx(end, abs=1e-12)
         assert all(b > a for a, b in zip(times, times[1:]))
-        com = [m for m in msgs if m[0] == f"ipm/direct/{unit}/state/com"]
-        assert all(m[2] == m[3] == round(m[1]["time"] * 1e9) for m in com), "log_time = publish_time = sim time"
+        state = [m for m in msgs if m[0] == f"ipm/direct/{unit}/state"]
+        assert len(state) == len(states), "one message per sample"
+        assert all(m[2] == m[3] == round(m[1]["time"] * 1e9) for m in state), "log_time = publish_time = sim time"
         first = states[0]
         assert first["com.x"] == float(row["x0_m"])
         assert first["com.xd"] == float(row["xdot0_mps"])
@@ -76,30 +77,31 @@ def test_mcap_holds_one_sample_per_step_equal_to_the_study(recorded):
         assert peak == pytest.approx(float(row["peak_cop_m"]), abs=1e-12)
 
 
-def test_mcap_channels_are_per_group_with_protobuf_schemas_and_parameter_metadata(recorded):
+def test_mcap_has_one_state_channel_per_unit_with_protobuf_schemas_and_parameter_metadata(recorded):
     from mcap.reader import make_reader
     from mcap_protobuf.decoder import DecoderFactory
 
     with open(recorded / "s.mcap", "rb") as f:
         summary = make_reader(f).get_summary()
-    assert {(s.name, s.encoding) for s in summary.schemas.values()} >= {("ipm.Com", "protobuf"),
+    assert {(s.name, s.encoding) for s in summary.schemas.values()} >= {("ipm.State", "protobuf"),
                                                                          ("ipm.event", "jsonschema")}
     unit = "lipm_ankle_x0_v0.1"
     topics = sorted(c.topic for c in summary.channels.values() if c.topic.startswith(f"ipm/direct/{unit}/"))
-    assert topics == [f"ipm/direct/{unit}/{t}" for t in
-                      ("event", "log", "scene", "state/applied", "state/com", "state/input", "state/main")]
-    com = next(c for c in summary.channels.values() if c.topic == f"ipm/direct/{unit}/state/com")
-    assert json.loads(com.metadata["signals"]) == ["com.x", "com.xd", "com.z", "com.zd"]
-    assert json.loads(com.metadata["units"])["com.xd"] == "m/s"
+    assert topics == [f"ipm/direct/{unit}/{t}" for t in ("event", "log", "scene", "state")]
+    state = next(c for c in summary.channels.values() if c.topic == f"ipm/direct/{unit}/state")
+    signals = json.loads(state.metadata["signals"])
+    assert {"com.x", "com.xd", "com.z", "com.zd", "applied.cop", "zmp"} <= set(signals)
+    assert json.loads(state.metadata["units"])["com.xd"] == "m/s"
     # The protobuf runtime itself reads our FileDescriptorSet and decodes every message to the
     # same numbers as the plain decoder.
     plain = th.mcap_samples(recorded / "s.mcap")[("direct", unit)]
     with open(recorded / "s.mcap", "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()], validate_crcs=True)
-        decoded = [m for _s, _c, _m, m in reader.iter_decoded_messages(topics=[com.topic])]
-    assert [d.DESCRIPTOR.full_name for d in decoded[:1]] == ["ipm.Com"]
-    assert [(d.time, d.x, d.xd, d.z, d.zd) for d in decoded] == [
-        (p["time"], p["com.x"], p["com.xd"], p["com.z"], p["com.zd"]) for p in plain]
+        decoded = [m for _s, _c, _m, m in reader.iter_decoded_messages(topics=[state.topic])]
+    assert [d.DESCRIPTOR.full_name for d in decoded[:1]] == ["ipm.State"]
+    # Flat fields, as Foxglove's and PlotJuggler's plots address them: `com.x` is `com_x`.
+    assert [[getattr(d, n.replace(".", "_")) for n in ["time", *signals]] for d in decoded] == [
+        [p[n] for n in ["time", *signals]] for p in plain]
     # Events also as Foxglove's well-known foxglove.Log, for its Log panel.
     log_topics = [c.topic for c in summary.channels.values() if c.topic.endswith("/log")]
     with open(recorded / "s.mcap", "rb") as f:
@@ -230,11 +232,11 @@ def test_a_recording_of_many_units_falls_back_to_reruns_automatic_layout(tmp_pat
 
 
 def test_a_whole_study_grid_fits_one_mcap_file_on_shared_channels(tmp_path):
-    """1771 units recorded into one MCAP file (7 channels each would pass MCAP's 65535): the
-    first 1000 get channels of their own, the rest share one per signal group
-    (`ipm/<run>/units/state/<group>`, the unit the message's last field), every sample is there
-    (the `com` channels' message counts add up to the samples the study recorded), and the
-    protobuf runtime decodes the shared messages from their schema as our reader does."""
+    """1771 units recorded into one MCAP file: the first 1000 get channels of their own, the
+    rest share one state channel (`ipm/<run>/units/state`, the unit the message's last field),
+    every sample is there (the state channels' message counts add up to the samples the study
+    recorded), and the protobuf runtime decodes the shared messages from their schema as our
+    reader does."""
     from mcap.reader import make_reader
     from mcap_protobuf.decoder import DecoderFactory
 
@@ -246,15 +248,16 @@ def test_a_whole_study_grid_fits_one_mcap_file_on_shared_channels(tmp_path):
         reader = make_reader(f)
         summary = reader.get_summary()
         channels = summary.channels.values()
-        own = {c.metadata["unit"] for c in channels if "/state/" in c.topic and "shared" not in c.metadata}
+        own = {c.metadata["unit"] for c in channels if th.is_state_topic(c.topic) and "shared" not in c.metadata}
         shared = [c for c in channels if c.metadata.get("shared") == "true"]
         assert len(own) == 1000, len(own)
-        assert {c.topic.rsplit("/", 1)[1] for c in shared if "/state/" in c.topic} >= {"com", "main"}
+        shared_states = [c for c in shared if th.is_state_topic(c.topic)]
+        assert [c.topic.rsplit("/", 2)[1:] for c in shared_states] == [["units", "state"]]
         assert len(summary.channels) < 65535
         counts = summary.statistics.channel_message_counts
-        com = [c.id for c in channels if c.topic.endswith("/state/com")]
-        assert sum(counts[i] for i in com) == recorded
-        shared_com = next(c for c in shared if c.topic.endswith("/state/com"))
+        states = [c.id for c in channels if th.is_state_topic(c.topic)]
+        assert sum(counts[i] for i in states) == recorded
+        shared_com = shared_states[0]
         decoder = DecoderFactory().decoder_for("protobuf", summary.schemas[shared_com.schema_id])
         units = set()
         for n, (schema, channel, message) in enumerate(reader.iter_messages(topics=[shared_com.topic])):
