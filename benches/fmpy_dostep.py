@@ -6,7 +6,7 @@ Measures, on one extracted copy of each FMU:
   - lowlevel:     FMU2Slave.fmi2DoStep(component, t, h, 1) (ctypes call + status check);
   - doStep:       FMU2Slave.doStep(t, h) (fmpy's convenience wrapper);
 and prints microseconds per call. Compare with the native numbers of
-``cargo bench -p ipm-fmu --bench dostep`` (core, fmi_inprocess, fmi_dlopen); pass the core cost
+``cargo bench --workspace --bench dostep`` (core, fmi_inprocess, fmi_dlopen); pass the core cost
 with --core-ns to get the FMI/fmpy overhead in percent.
 
 Usage: python benches/fmpy_dostep.py [--steps N] [--core-ns NS] [--models LIPM,ELIPPFM]

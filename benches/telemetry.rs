@@ -5,7 +5,7 @@
 //! only; and each file sink alone); and the cost per step the Publisher adds to a 1 kHz
 //! (dt = 1 ms) simulation: paced to real time with the recorder running, and CPU-bound with a
 //! subscriber that only counts and with the full recorder on the same cores.
-//! Run: `cargo bench -p ipm-viewer --bench telemetry` (env IPM_BENCH_SAMPLES, default 2e6).
+//! Run: `cargo bench --workspace --bench telemetry` (env IPM_BENCH_SAMPLES, default 2e6).
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;

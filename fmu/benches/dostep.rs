@@ -6,7 +6,7 @@
 //!   as a native Rust host does.
 //!
 //! The FMUs come from `IPM_FMU_DIR` or are built and packaged first. Run with
-//! `cargo bench -p ipm-fmu --bench dostep`; benches/fmpy_dostep.py measures the same through
+//! `cargo bench --workspace --bench dostep`; benches/fmpy_dostep.py measures the same through
 //! fmpy.
 
 use std::ffi::CString;
