@@ -312,7 +312,7 @@ impl Simulator {
     /// whether it ended early. The state is then exactly the one that whole internal steps from
     /// the start of the interval up to the fall give (what `advance(dt)` repeated gives).
     pub fn advance_until_fall(&mut self, h: f64, ends: impl Fn(FallReason) -> bool) -> bool {
-        self.model.with(Advance { sim: self, h, ends })
+        Model::with_owner(self, |s| &s.model, |sim| Advance { sim, h, ends })
     }
 
     /// [`Simulator::advance_until_fall`] on the concrete model.
@@ -358,10 +358,7 @@ impl Simulator {
     /// `advance(dt)` repeated under that condition does, with the thresholds and the model's
     /// dispatch settled once for the whole run. Returns the steps taken.
     pub fn advance_while_running(&mut self, max_steps: u64) -> u64 {
-        self.model.with(WhileRunning {
-            sim: self,
-            max_steps,
-        })
+        Model::with_owner(self, |s| &s.model, |sim| WhileRunning { sim, max_steps })
     }
 
     fn step_with<M: BalanceModel>(&mut self, model: &M, h: f64, free: &Outputs) {
@@ -392,7 +389,7 @@ impl Simulator {
 
     /// Updates the monitor for the current state.
     fn assess(&mut self) {
-        self.model.with(Assess(self));
+        Model::with_owner(self, |s| &s.model, Assess);
     }
 
     /// Updates the monitor for the current state on the concrete model; returns the state's

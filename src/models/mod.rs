@@ -97,6 +97,24 @@ macro_rules! registry {
                     $( $(#[$attr])* Model::$variant(m) => f.call(&m), )*
                 }
             }
+
+            /// [`Model::with`] for code that holds the model's owner mutably (a simulator
+            /// stepping itself): only the concrete model is copied, not the whole enum (whose
+            /// size is its largest variant's, a `memcpy` call per step otherwise), then `make`
+            /// builds the code from the owner.
+            #[inline]
+            pub fn with_owner<'a, S, F: WithModel>(
+                owner: &'a mut S,
+                model: impl Fn(&S) -> &Model,
+                make: impl FnOnce(&'a mut S) -> F,
+            ) -> F::Output {
+                match model(&*owner) {
+                    $( $(#[$attr])* Model::$variant(m) => {
+                        let m = *m;
+                        make(owner).call(&m)
+                    } )*
+                }
+            }
         }
     };
 }
