@@ -70,5 +70,12 @@ fi
 # which the benches must not load.
 step "cargo test with the test-only model in the registry"
 cargo test --release --workspace --features ipm/test-model --test registry --test fmu_import
+# That build wrote its FMU library over target/release/deps/libipm_fmu.so (a cdylib's name has
+# no hash), and cargo still counts the default build fresh: `ipm fmu` would then package the
+# test-model library, whose units do not match the modelDescription.xml files (found when the
+# main job ran after this script). Build the default library again (the workspace crates only).
+step "the default FMU library back in target/release"
+touch fmu/src/lib.rs
+cargo build --release
 step "done"
 exit $rc
