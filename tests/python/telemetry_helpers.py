@@ -95,6 +95,27 @@ def zenoh_listener(port, key="ipm/**"):
         session.close()
 
 
+def start_listening(make_args, tries=5):
+    """Starts `ipm ARGS` where `make_args(port)` listens on 127.0.0.1:port, with a port free
+    now; returns (process, port). A port found free may be taken before the process binds it
+    (another process's listener or outgoing connection: a viewer beside the test opens its
+    own), so a start that ends with "Address already in use" is tried again on another port."""
+    for _ in range(tries):
+        port = free_port()
+        proc = start(make_args(port))
+        end = time.monotonic() + 20.0
+        while proc.poll() is None and time.monotonic() < end:
+            with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), 0.2):
+                time.sleep(0.3)  # a listener of another process answers too: still running?
+                if proc.poll() is None:
+                    return proc, port
+            time.sleep(0.05)
+        code, stdout, stderr = stop(proc)
+        if "Address already in use" not in stderr:
+            raise AssertionError(f"ipm {make_args(port)} did not listen on {port} (exit {code}): {stderr}")
+    raise AssertionError(f"no free port for ipm {make_args(port)} in {tries} tries")
+
+
 def start(args, **kw):
     """Starts `ipm ARGS` with captured output."""
     return subprocess.Popen(

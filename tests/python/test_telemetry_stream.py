@@ -419,7 +419,7 @@ def test_record_streams_to_a_live_rerun_viewer(tmp_path):
 
     import rerun_cli
 
-    viewer_port, zenoh_port = th.free_port(), th.free_port()
+    viewer_port = th.free_port()
     saved = tmp_path / "viewer.rrd"
     # The binary itself (the `rerun` script would run it as a child we could not stop by PID);
     # it ends on SIGINT.
@@ -430,10 +430,10 @@ def test_record_streams_to_a_live_rerun_viewer(tmp_path):
                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         assert th.wait_for_port(viewer_port), "the rerun server did not listen"
-        rec = th.start(["record", "ipm/**", "--rerun-connect", f"rerun+http://127.0.0.1:{viewer_port}/proxy",
-                        "--listen", f"tcp/127.0.0.1:{zenoh_port}"])
+        rec, zenoh_port = th.start_listening(lambda port: [
+            "record", "ipm/**", "--rerun-connect", f"rerun+http://127.0.0.1:{viewer_port}/proxy",
+            "--listen", f"tcp/127.0.0.1:{port}"])
         try:
-            assert th.wait_for_port(zenoh_port), "recorder did not listen"
             th.run_ipm(["study", *GRID, "--out", tmp_path / "study", "--run", "live",
                         "--publish", "--connect", f"tcp/127.0.0.1:{zenoh_port}", "--wait-subscriber", "10"])
             time.sleep(1.0)
