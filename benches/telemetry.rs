@@ -280,14 +280,22 @@ impl Observer for Discard {
     }
 }
 
-/// The publisher's buffering alone: samples into columns, full batches dropped.
-struct BufferOnly(ipm::telemetry::rows::RowBuffer);
+/// The publisher's buffering alone, full blocks dropped: with `columns`, also made into the
+/// format's columns on this thread (the publisher's sender thread does that part).
+struct BufferOnly {
+    rows: ipm::telemetry::rows::RowBuffer,
+    columns: bool,
+}
 
 impl Observer for BufferOnly {
     fn on_sample(&mut self, s: &Sample) {
-        self.0.push_sample(s);
-        if self.0.is_full() {
-            drop(std::hint::black_box(self.0.take()));
+        self.rows.push_sample(s);
+        if self.rows.is_full() {
+            if self.columns {
+                drop(std::hint::black_box(self.rows.take()));
+            } else {
+                drop(std::hint::black_box(self.rows.take_block()));
+            }
         }
     }
 }
@@ -295,17 +303,26 @@ impl Observer for BufferOnly {
 fn slowdown(steps: u64, paced_steps: u64) {
     let signals = model_signals(ModelKind::Elippfm);
     let base = sim_loop(steps, &mut Discard, false);
-    let mut buffer = BufferOnly(ipm::telemetry::rows::RowBuffer::new(
-        "b", "u", signals, 1000,
-    ));
-    let with = sim_loop(steps, &mut buffer, false);
-    println!(
-        "same simulation CPU-bound, samples only buffered into columns (no network): {:.0} ns/step without, {:.0} with: +{:.0} ns/step = {:.1} %",
-        base * 1e9,
-        with * 1e9,
-        (with - base) * 1e9,
-        (with / base - 1.0) * 100.0,
-    );
+    for (columns, what) in [
+        (
+            false,
+            "handed over in blocks, as the publisher's simulation thread does",
+        ),
+        (true, "also made into columns on the same thread"),
+    ] {
+        let mut buffer = BufferOnly {
+            rows: ipm::telemetry::rows::RowBuffer::new("b", "u", signals.clone(), 1000),
+            columns,
+        };
+        let with = sim_loop(steps, &mut buffer, false);
+        println!(
+            "same simulation CPU-bound, samples only buffered (no network), {what}: {:.0} ns/step without, {:.0} with: +{:.0} ns/step = {:.1} %",
+            base * 1e9,
+            with * 1e9,
+            (with - base) * 1e9,
+            (with / base - 1.0) * 100.0,
+        );
+    }
     let (base, with, dropped, recorded) = with_publisher(paced_steps, true, true);
     println!(
         "1 kHz simulation in real time (ELIPPFM, {paced_steps} steps of 1 ms) with the recorder writing MCAP + RRD in this process: busy {:.0} ns/step without, {:.0} ns/step with the publisher: +{:.0} ns = {:.4} % of the 1 ms step; recorded {recorded} of {paced_steps} samples, dropped {dropped}",

@@ -3,13 +3,14 @@
 //! Zenoh publisher's sender, a file sink). The run loop, the FMU, the walking run and the
 //! co-simulation master all feed it the same way while they run.
 //!
-//! The simulation thread only appends a row to one flat buffer (a few ns); turning rows into
-//! the format's columns happens on the thread that sends or writes them
-//! ([`RowBlock::into_batch`]).
+//! The simulation thread only appends: a run-loop [`Sample`] as it is (a copy), or a row of
+//! values to one flat buffer. Reading each signal out of the samples and turning rows into the
+//! format's columns happen on the thread that sends or writes them ([`RowBlock::into_batch`]).
 
 use serde_json::Value;
 
 use crate::run::Sample;
+use crate::unit::Observed;
 
 use super::format::{Event, EventKind, RunParams, Signal, StateBatch};
 use super::signals::{sample_values, EventDetector, SignalReader};
@@ -139,8 +140,10 @@ pub struct RowBuffer {
     readers: Vec<SignalReader>,
     capacity: usize,
     seq: u64,
-    /// Row-major: time, then the signals, per sample.
+    /// Row-major: time, then the signals, per sample pushed as values.
     rows: Vec<f64>,
+    /// Run-loop samples, as they came (empty while `rows` holds any: the order is kept).
+    samples: Vec<Sample>,
 }
 
 /// Rows taken out of a [`RowBuffer`], not yet in columns.
@@ -149,29 +152,46 @@ pub struct RowBlock {
     run: String,
     unit: String,
     signals: Vec<Signal>,
+    readers: Vec<SignalReader>,
     seq: u64,
     rows: Vec<f64>,
+    samples: Vec<Sample>,
 }
 
 impl RowBlock {
     /// Number of samples.
     pub fn len(&self) -> usize {
-        self.rows.len() / (self.signals.len() + 1)
+        self.rows.len() / (self.signals.len() + 1) + self.samples.len()
     }
 
     /// Whether the block holds no sample.
     pub fn is_empty(&self) -> bool {
-        self.rows.is_empty()
+        self.rows.is_empty() && self.samples.is_empty()
     }
 
-    /// The samples in columns, as the format sends them.
+    /// The samples in columns, as the format sends them: rows first, then the run-loop
+    /// samples, each signal read out of them here.
     pub fn into_batch(self) -> StateBatch {
         let width = self.signals.len() + 1;
-        let n = self.len();
-        let column = |c: usize| -> Vec<f64> { (0..n).map(|r| self.rows[r * width + c]).collect() };
+        let n_rows = self.rows.len() / width;
+        let n = n_rows + self.samples.len();
+        let mut time = Vec::with_capacity(n);
+        let mut values: Vec<Vec<f64>> = (1..width).map(|_| Vec::with_capacity(n)).collect();
+        for r in 0..n_rows {
+            time.push(self.rows[r * width]);
+            for (c, column) in values.iter_mut().enumerate() {
+                column.push(self.rows[r * width + 1 + c]);
+            }
+        }
+        // A column at a time: one getter over every sample.
+        let observed: Vec<Observed> = self.samples.iter().map(Observed::of_sample).collect();
+        time.extend(self.samples.iter().map(|s| s.time));
+        for (column, reader) in values.iter_mut().zip(&self.readers) {
+            column.extend(observed.iter().map(|o| reader.read(o)));
+        }
         StateBatch {
-            time: column(0),
-            values: (1..width).map(column).collect(),
+            time,
+            values,
             run: self.run,
             unit: self.unit,
             seq: self.seq,
@@ -199,6 +219,7 @@ impl RowBuffer {
             capacity,
             seq: 0,
             rows: Vec::with_capacity(capacity * width),
+            samples: Vec::new(),
         }
     }
 
@@ -209,12 +230,12 @@ impl RowBuffer {
 
     /// Samples buffered now.
     pub fn len(&self) -> usize {
-        self.rows.len() / (self.signals.len() + 1)
+        self.rows.len() / (self.signals.len() + 1) + self.samples.len()
     }
 
     /// Whether nothing is buffered.
     pub fn is_empty(&self) -> bool {
-        self.rows.is_empty()
+        self.rows.is_empty() && self.samples.is_empty()
     }
 
     /// Whether the buffer holds a full batch.
@@ -225,30 +246,63 @@ impl RowBuffer {
     /// Adds one sample: `values` in signal order (missing values become NaN, extra ones are
     /// ignored).
     pub fn push(&mut self, time: f64, values: &[f64]) {
+        self.rows_from_samples();
         self.rows.push(time);
         let n = self.signals.len();
         self.rows
             .extend((0..n).map(|i| values.get(i).copied().unwrap_or(f64::NAN)));
     }
 
-    /// Adds a run-loop sample; signals a sample does not carry get NaN.
+    /// Adds a run-loop sample (a copy: its signals are read when the block becomes a batch);
+    /// signals a sample does not carry get NaN.
     pub fn push_sample(&mut self, s: &Sample) {
-        self.rows.push(s.time);
-        self.rows.extend(sample_values(s, &self.readers));
+        if self.rows.is_empty() {
+            if self.samples.capacity() == 0 {
+                self.samples.reserve_exact(self.capacity);
+            }
+            self.samples.push(*s);
+        } else {
+            // After rows of values (a stream that mixes both): a row too, to keep the order.
+            self.rows.push(s.time);
+            self.rows.extend(sample_values(s, &self.readers));
+        }
+    }
+
+    /// Turns the buffered samples into rows, before a row of values follows them.
+    fn rows_from_samples(&mut self) {
+        for s in std::mem::take(&mut self.samples) {
+            self.rows.push(s.time);
+            self.rows.extend(sample_values(&s, &self.readers));
+        }
     }
 
     /// The buffered rows (`None` if empty); the buffer starts over.
     pub fn take_block(&mut self) -> Option<RowBlock> {
-        if self.rows.is_empty() {
+        if self.is_empty() {
             return None;
         }
-        let cap = self.capacity * (self.signals.len() + 1);
+        // The next block's buffer of the kind this one used, made here rather than at a push.
+        let (rows, samples) = if self.samples.is_empty() {
+            let cap = self.capacity * (self.signals.len() + 1);
+            (
+                std::mem::replace(&mut self.rows, Vec::with_capacity(cap)),
+                Vec::new(),
+            )
+        } else {
+            let cap = self.capacity;
+            (
+                Vec::new(),
+                std::mem::replace(&mut self.samples, Vec::with_capacity(cap)),
+            )
+        };
         let block = RowBlock {
             run: self.run.clone(),
             unit: self.unit.clone(),
             signals: self.signals.clone(),
+            readers: self.readers.clone(),
             seq: self.seq,
-            rows: std::mem::replace(&mut self.rows, Vec::with_capacity(cap)),
+            rows,
+            samples,
         };
         self.seq += 1;
         Some(block)
@@ -280,5 +334,40 @@ mod tests {
         assert!(r.is_empty() && r.take().is_none());
         r.push(1.0, &[0.0, 0.0]);
         assert_eq!(r.take().map(|b| b.seq), Some(1));
+    }
+
+    /// Run-loop samples are kept as they are and read out when the block becomes a batch; a
+    /// stream mixing them with rows of values keeps its order either way round.
+    #[test]
+    fn samples_are_read_out_at_the_batch_in_stream_order() {
+        let signals = vec![Signal::new("com.x", "m"), Signal::new("applied.cop", "m")];
+        let sample = |t: f64| {
+            let mut s = Sample {
+                time: t,
+                outputs: Default::default(),
+                input: Default::default(),
+                at_rest: false,
+                fallen: false,
+            };
+            s.outputs.x = 10.0 * t;
+            s.input.cop = -t;
+            s
+        };
+        let mut r = RowBuffer::new("r", "u", signals, 10);
+        r.push_sample(&sample(0.0));
+        r.push_sample(&sample(0.5));
+        r.push(1.0, &[7.0, 8.0]);
+        r.push_sample(&sample(1.5));
+        assert_eq!(r.len(), 4);
+        let b = r.take().expect("a batch");
+        assert_eq!(b.time, [0.0, 0.5, 1.0, 1.5]);
+        assert_eq!(b.values[0], [0.0, 5.0, 7.0, 15.0]);
+        assert_eq!(b.values[1], [0.0, -0.5, 8.0, -1.5]);
+        r.push_sample(&sample(2.0));
+        let b = r.take().expect("a second batch");
+        assert_eq!(
+            (b.seq, b.time.as_slice(), b.values[0].as_slice()),
+            (1, &[2.0][..], &[20.0][..])
+        );
     }
 }

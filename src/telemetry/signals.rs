@@ -4,7 +4,7 @@
 
 use crate::models::ModelKind;
 use crate::run::Sample;
-use crate::unit::{model_variables, Binding, ModelRow, Observed, MODEL_ROWS};
+use crate::unit::{model_variables, Binding, Flags, ModelRow, ModelValue, Observed, MODEL_ROWS};
 
 use super::format::{EventKind, Signal};
 
@@ -12,23 +12,69 @@ use super::format::{EventKind, Signal};
 /// by its own accessor (the one the FMU reads outputs with), or NaN for a name no row streams.
 /// Built once per signal list, so a sample costs one accessor call per signal it streams.
 #[derive(Debug, Clone, Copy)]
-pub struct SignalReader(Option<&'static ModelRow>);
+pub struct SignalReader {
+    /// The row that streams the signal, if one does.
+    row: Option<&'static ModelRow>,
+    /// How its value is read, resolved from the row once.
+    read: Read,
+}
+
+/// A signal's getter, taken out of its row's [`crate::unit::ModelValue`].
+#[derive(Debug, Clone, Copy)]
+enum Read {
+    /// A number of the observation.
+    Value(fn(&Observed) -> f64),
+    /// A monitor flag, streamed as 0 or 1.
+    Flag(fn(&Flags) -> bool),
+    /// No row streams it: NaN.
+    Missing,
+}
+
+/// Two readers are equal when they read the same row (the rows are `'static`: their address
+/// says which).
+impl PartialEq for SignalReader {
+    fn eq(&self, other: &Self) -> bool {
+        match (self.row, other.row) {
+            (Some(a), Some(b)) => std::ptr::eq(a, b),
+            (a, b) => a.is_none() && b.is_none(),
+        }
+    }
+}
 
 impl SignalReader {
     /// The reader of the signal `name` (see [`crate::unit::ModelRow::signal`]).
     pub fn named(name: &str) -> Self {
-        SignalReader(MODEL_ROWS.iter().find(|r| r.is_signal() && r.name == name))
+        let row = MODEL_ROWS.iter().find(|r| r.is_signal() && r.name == name);
+        let read = match row.map(|r| r.value) {
+            Some(ModelValue::Output(get)) => Read::Value(get),
+            Some(ModelValue::Real {
+                signal: Some(get), ..
+            }) => Read::Value(get),
+            Some(ModelValue::Status(get)) => Read::Flag(get),
+            _ => Read::Missing,
+        };
+        SignalReader { row, read }
     }
 
     /// Whether a row streams the signal (else every value read is NaN).
     pub fn streams(&self) -> bool {
-        self.0.is_some()
+        self.row.is_some()
     }
 
     /// The signal's value in the observation `o` of a sample.
     #[inline]
     pub fn read(&self, o: &Observed) -> f64 {
-        self.0.and_then(|row| row.signal(o)).unwrap_or(f64::NAN)
+        match self.read {
+            Read::Value(get) => get(o),
+            Read::Flag(get) => {
+                if get(&o.flags) {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Read::Missing => f64::NAN,
+        }
     }
 }
 
