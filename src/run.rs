@@ -256,6 +256,16 @@ impl Simulator {
         }
     }
 
+    /// Runs the code `make` builds from this simulator on its concrete model
+    /// ([`Model::with_owner`]).
+    #[inline]
+    fn with_model<'a, F: WithModel>(
+        &'a mut self,
+        make: impl FnOnce(&'a mut Self) -> F,
+    ) -> F::Output {
+        Model::with_owner(self, |s| &s.model, make)
+    }
+
     fn input_and_memory(&self) -> (Input, balance::Memory) {
         self.model.with(InputNow(self))
     }
@@ -312,7 +322,7 @@ impl Simulator {
     /// whether it ended early. The state is then exactly the one that whole internal steps from
     /// the start of the interval up to the fall give (what `advance(dt)` repeated gives).
     pub fn advance_until_fall(&mut self, h: f64, ends: impl Fn(FallReason) -> bool) -> bool {
-        Model::with_owner(self, |s| &s.model, |sim| Advance { sim, h, ends })
+        self.with_model(|sim| Advance { sim, h, ends })
     }
 
     /// [`Simulator::advance_until_fall`] on the concrete model.
@@ -358,7 +368,7 @@ impl Simulator {
     /// `advance(dt)` repeated under that condition does, with the thresholds and the model's
     /// dispatch settled once for the whole run. Returns the steps taken.
     pub fn advance_while_running(&mut self, max_steps: u64) -> u64 {
-        Model::with_owner(self, |s| &s.model, |sim| WhileRunning { sim, max_steps })
+        self.with_model(|sim| WhileRunning { sim, max_steps })
     }
 
     fn step_with<M: BalanceModel>(&mut self, model: &M, h: f64, free: &Outputs) {
@@ -389,7 +399,7 @@ impl Simulator {
 
     /// Updates the monitor for the current state.
     fn assess(&mut self) {
-        Model::with_owner(self, |s| &s.model, Assess);
+        self.with_model(Assess);
     }
 
     /// Updates the monitor for the current state on the concrete model; returns the state's

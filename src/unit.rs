@@ -24,7 +24,7 @@ mod variable_table;
 pub use error::UnitError;
 pub use model::{
     default_strategy, default_strategy_text, default_xd0, model_variables, parse_control, Binding,
-    Flags, ModelRow, ModelUnit, ModelValue, Observed, MODEL_ROWS,
+    ModelRow, ModelUnit, ModelValue, Observed, SignalRead, MODEL_ROWS,
 };
 pub use telemetry::{telemetry_variables, TelemetryField, TelemetrySettings};
 pub use variable_table::VariableTable;

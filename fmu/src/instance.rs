@@ -422,10 +422,6 @@ impl Instance {
     /// Reads every Real output as `fmi2GetReal` would and pushes them at the current time.
     /// Allocation-free except once per batch; a failed read (none is expected) skips the sample.
     fn publish_sample(&mut self) {
-        // Checked before `take`, which would move the whole stream out and back at every step.
-        if self.stream.is_none() {
-            return;
-        }
         let Some(mut stream) = self.stream.take() else {
             return;
         };

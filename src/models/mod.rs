@@ -88,20 +88,19 @@ macro_rules! registry {
                 }
             }
 
-            /// Runs `f` on (a copy of) the concrete model inside: one dispatch for the whole of
-            /// `f`, whose model calls the compiler then sees and inlines. By value, so `f` may
-            /// hold the simulator the model came from mutably.
+            /// Runs `f` on the concrete model inside: one dispatch for the whole of `f`, whose
+            /// model calls the compiler then sees and inlines.
             #[inline]
-            pub fn with<F: WithModel>(self, f: F) -> F::Output {
+            pub fn with<F: WithModel>(&self, f: F) -> F::Output {
                 match self {
-                    $( $(#[$attr])* Model::$variant(m) => f.call(&m), )*
+                    $( $(#[$attr])* Model::$variant(m) => f.call(m), )*
                 }
             }
 
             /// [`Model::with`] for code that holds the model's owner mutably (a simulator
-            /// stepping itself): only the concrete model is copied, not the whole enum (whose
-            /// size is its largest variant's, a `memcpy` call per step otherwise), then `make`
-            /// builds the code from the owner.
+            /// stepping itself), which a borrow of the model inside would forbid: the concrete
+            /// model is copied (not the whole enum, whose size is its largest variant's: a
+            /// `memcpy` call per step), then `make` builds the code from the owner.
             #[inline]
             pub fn with_owner<'a, S, F: WithModel>(
                 owner: &'a mut S,

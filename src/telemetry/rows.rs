@@ -263,17 +263,21 @@ impl RowBuffer {
             self.samples.push(*s);
         } else {
             // After rows of values (a stream that mixes both): a row too, to keep the order.
-            self.rows.push(s.time);
-            self.rows.extend(sample_values(s, &self.readers));
+            self.push_row_of(s);
         }
     }
 
     /// Turns the buffered samples into rows, before a row of values follows them.
     fn rows_from_samples(&mut self) {
         for s in std::mem::take(&mut self.samples) {
-            self.rows.push(s.time);
-            self.rows.extend(sample_values(&s, &self.readers));
+            self.push_row_of(&s);
         }
+    }
+
+    /// A run-loop sample as a row: time, then each signal read out of it.
+    fn push_row_of(&mut self, s: &Sample) {
+        self.rows.push(s.time);
+        self.rows.extend(sample_values(s, &self.readers));
     }
 
     /// The buffered rows (`None` if empty); the buffer starts over.

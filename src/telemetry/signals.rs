@@ -4,7 +4,7 @@
 
 use crate::models::ModelKind;
 use crate::run::Sample;
-use crate::unit::{model_variables, Binding, Flags, ModelRow, ModelValue, Observed, MODEL_ROWS};
+use crate::unit::{model_variables, Binding, ModelRow, Observed, SignalRead, MODEL_ROWS};
 
 use super::format::{EventKind, Signal};
 
@@ -15,19 +15,8 @@ use super::format::{EventKind, Signal};
 pub struct SignalReader {
     /// The row that streams the signal, if one does.
     row: Option<&'static ModelRow>,
-    /// How its value is read, resolved from the row once.
-    read: Read,
-}
-
-/// A signal's getter, taken out of its row's [`crate::unit::ModelValue`].
-#[derive(Debug, Clone, Copy)]
-enum Read {
-    /// A number of the observation.
-    Value(fn(&Observed) -> f64),
-    /// A monitor flag, streamed as 0 or 1.
-    Flag(fn(&Flags) -> bool),
-    /// No row streams it: NaN.
-    Missing,
+    /// How its value is read, resolved from the row once (`None`: NaN).
+    read: Option<SignalRead>,
 }
 
 /// Two readers are equal when they read the same row (the rows are `'static`: their address
@@ -45,15 +34,10 @@ impl SignalReader {
     /// The reader of the signal `name` (see [`crate::unit::ModelRow::signal`]).
     pub fn named(name: &str) -> Self {
         let row = MODEL_ROWS.iter().find(|r| r.is_signal() && r.name == name);
-        let read = match row.map(|r| r.value) {
-            Some(ModelValue::Output(get)) => Read::Value(get),
-            Some(ModelValue::Real {
-                signal: Some(get), ..
-            }) => Read::Value(get),
-            Some(ModelValue::Status(get)) => Read::Flag(get),
-            _ => Read::Missing,
-        };
-        SignalReader { row, read }
+        SignalReader {
+            row,
+            read: row.and_then(ModelRow::signal),
+        }
     }
 
     /// Whether a row streams the signal (else every value read is NaN).
@@ -64,17 +48,7 @@ impl SignalReader {
     /// The signal's value in the observation `o` of a sample.
     #[inline]
     pub fn read(&self, o: &Observed) -> f64 {
-        match self.read {
-            Read::Value(get) => get(o),
-            Read::Flag(get) => {
-                if get(&o.flags) {
-                    1.0
-                } else {
-                    0.0
-                }
-            }
-            Read::Missing => f64::NAN,
-        }
+        self.read.map_or(f64::NAN, |r| r.read(o))
     }
 }
 

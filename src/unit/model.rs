@@ -23,7 +23,7 @@ use crate::models::ModelKind;
 use crate::params::{Params, PARAMS};
 use crate::run::{Control, FallReason, InputError, Outcome, Sample, Simulator};
 use crate::strategy::StrategySet;
-pub use row::{Flags, ModelRow, ModelValue, Observed};
+pub use row::{Flags, ModelRow, ModelValue, Observed, SignalRead};
 use table::variables_of;
 pub use table::{default_strategy_text, model_variables, Binding, MODEL_ROWS};
 #[cfg(test)]

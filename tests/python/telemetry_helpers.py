@@ -105,11 +105,10 @@ def start_listening(make_args, tries=5):
         proc = start(make_args(port))
         end = time.monotonic() + 20.0
         while proc.poll() is None and time.monotonic() < end:
-            with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), 0.2):
+            if wait_for_port(port, 0.2):
                 time.sleep(0.3)  # a listener of another process answers too: still running?
                 if proc.poll() is None:
                     return proc, port
-            time.sleep(0.05)
         code, stdout, stderr = stop(proc)
         if "Address already in use" not in stderr:
             raise AssertionError(f"ipm {make_args(port)} did not listen on {port} (exit {code}): {stderr}")

@@ -34,6 +34,32 @@ pub struct Flags {
     pub fallen: bool,
 }
 
+/// How a telemetry signal is read from an [`Observed`] ([`ModelRow::signal`]).
+#[derive(Debug, Clone, Copy)]
+pub enum SignalRead {
+    /// A number of the observation.
+    Value(fn(&Observed) -> f64),
+    /// A monitor flag, streamed as 0 or 1.
+    Flag(fn(&Flags) -> bool),
+}
+
+impl SignalRead {
+    /// The signal's value in `o`.
+    #[inline]
+    pub fn read(self, o: &Observed) -> f64 {
+        match self {
+            SignalRead::Value(get) => get(o),
+            SignalRead::Flag(get) => {
+                if get(&o.flags) {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+}
+
 impl Observed {
     /// A run-loop sample, whose frame is the world frame (anchor 0).
     pub fn of_sample(s: &Sample) -> Self {
@@ -290,29 +316,22 @@ impl ModelRow {
         }
     }
 
-    /// The value of this row's telemetry signal in `o`, if the row is streamed: every output
-    /// (Booleans as 0 or 1) and the held Reals marked `streamed` (see [`ModelRow`]).
-    pub fn signal(&self, o: &Observed) -> Option<f64> {
+    /// How this row's telemetry signal is read from an observation, if the row is streamed:
+    /// every output (Booleans as 0 or 1) and the held Reals marked `streamed` (see
+    /// [`ModelRow`]).
+    pub fn signal(&self) -> Option<SignalRead> {
         match self.value {
-            ModelValue::Output(get) => Some(get(o)),
-            ModelValue::Status(get) => Some(if get(&o.flags) { 1.0 } else { 0.0 }),
+            ModelValue::Output(get) => Some(SignalRead::Value(get)),
+            ModelValue::Status(get) => Some(SignalRead::Flag(get)),
             ModelValue::Real {
                 signal: Some(get), ..
-            } => Some(get(o)),
+            } => Some(SignalRead::Value(get)),
             _ => None,
         }
     }
 
     /// Whether this row is a telemetry signal (see [`ModelRow::signal`]).
-    pub const fn is_signal(&self) -> bool {
-        matches!(
-            self.value,
-            ModelValue::Output(_)
-                | ModelValue::Status(_)
-                | ModelValue::Real {
-                    signal: Some(_),
-                    ..
-                }
-        )
+    pub fn is_signal(&self) -> bool {
+        self.signal().is_some()
     }
 }
