@@ -213,9 +213,14 @@ impl Simulator {
     /// Current time: start plus a whole number of internal steps (after a partial step, the
     /// exact end of that interval).
     pub fn time(&self) -> f64 {
+        self.time_after(self.steps)
+    }
+
+    /// The time `steps` internal steps after `t0`.
+    fn time_after(&self, steps: u64) -> f64 {
         // Through i64: the same value for any count below 2^63, in one instruction where u64's
-        // conversion takes several (this is read at every internal step).
-        self.t0 + self.steps as i64 as f64 * self.params.dt
+        // conversion takes several.
+        self.t0 + steps as i64 as f64 * self.params.dt
     }
 
     /// Sets the external inputs (push always applies; the rest only under [`Control::External`]).
@@ -272,13 +277,15 @@ impl Simulator {
 
     /// [`Simulator::input_and_memory`] on the concrete model, the state's outputs at zero input
     /// (`free`) given.
+    #[inline(always)]
     fn input_with<M: BalanceModel>(&self, model: &M, free: &Outputs) -> (Input, balance::Memory) {
         let p = &self.params;
         let mut memory = self.memory;
         let caps = self.model.kind().capabilities();
         let mut u = match self.control {
-            Control::Strategy(set) => {
-                let (u, m) = balance::control(model, p, set, &self.state, free, self.memory);
+            Control::Strategy(_) => {
+                let law = &self.limits.law;
+                let (u, m) = balance::control(model, p, law, &self.state, free, self.memory);
                 memory = m;
                 u
             }
@@ -332,8 +339,9 @@ impl Simulator {
         h: f64,
         ends: impl Fn(FallReason) -> bool,
     ) -> bool {
-        let end = self.time() + h;
         let (whole, rest) = split_interval(h, self.params.dt);
+        // The clock at the interval's start, read only if a partial step needs the end.
+        let start = self.steps;
         let was_fallen = self.monitor.fallen();
         let newly_ends = |m: &Monitor| match m.outcome {
             Outcome::Fallen { reason, .. } => !was_fallen && ends(reason),
@@ -341,13 +349,23 @@ impl Simulator {
         };
         // The monitor's zero-input outputs of a state are the controller's too: computed once.
         let mut free = model.outputs(&self.state, &Input::default());
-        for _ in 0..whole {
-            free = self.whole_step(model, &free);
+        if whole == 1 {
+            // The usual FMI step (h = dt) out of the loop: the loop's set-up (the loads of what
+            // stays fixed over its steps) costs more than one step saves from it.
+            free = self.one_step(model, &free);
             if newly_ends(&self.monitor) {
                 return true;
             }
+        } else {
+            for _ in 0..whole {
+                free = self.whole_step(model, &free);
+                if newly_ends(&self.monitor) {
+                    return true;
+                }
+            }
         }
         if rest > 0.0 {
+            let end = self.time_after(start) + h;
             self.step_with(model, rest, &free);
             self.t0 = end;
             self.steps = 0;
@@ -356,8 +374,16 @@ impl Simulator {
         false
     }
 
+    /// [`Simulator::whole_step`] as a call of its own, for an interval of one step.
+    #[inline(never)]
+    fn one_step<M: BalanceModel>(&mut self, model: &M, free: &Outputs) -> Outputs {
+        self.whole_step(model, free)
+    }
+
     /// One internal step of `dt` and the monitor after it; returns the new state's zero-input
-    /// outputs, given the current state's (`free`).
+    /// outputs, given the current state's (`free`). Inlined into its loops: the controller,
+    /// RK4 and the monitor then share registers and the limits loaded once per loop.
+    #[inline(always)]
     fn whole_step<M: BalanceModel>(&mut self, model: &M, free: &Outputs) -> Outputs {
         self.step_with(model, self.params.dt, free);
         self.steps += 1;
@@ -371,6 +397,7 @@ impl Simulator {
         self.with_model(|sim| WhileRunning { sim, max_steps })
     }
 
+    #[inline(always)]
     fn step_with<M: BalanceModel>(&mut self, model: &M, h: f64, free: &Outputs) {
         let (u, memory) = self.input_with(model, free);
         self.memory = memory;
@@ -391,9 +418,8 @@ impl Simulator {
         // the state out of subnormal numbers, which cost 10-100x per operation. (Only the
         // model's own states: the derivative leaves the rest of the vector at zero.)
         for v in self.state.iter_mut().take(model.states().len()) {
-            if v.abs() < FLUSH_BELOW {
-                *v = 0.0;
-            }
+            // A select, not a branch: the same values, fewer instructions.
+            *v = if v.abs() < FLUSH_BELOW { 0.0 } else { *v };
         }
     }
 
@@ -404,15 +430,14 @@ impl Simulator {
 
     /// Updates the monitor for the current state on the concrete model; returns the state's
     /// outputs at zero input, which the next step's controller needs.
+    #[inline(always)]
     fn assess_with<M: BalanceModel>(&mut self, model: &M) -> Outputs {
         let (p, lim) = (&self.params, &self.limits);
-        let t = self.time();
         let o = model.outputs(&self.state, &self.applied);
         let free = model.outputs(&self.state, &Input::default());
         let layout = model.layout();
         self.monitor.peak_theta = self.monitor.peak_theta.max(o.theta_w.abs());
         let xi = balance::capture_point_of(model, &free, lim.hip_free);
-        let (lo, hi) = lim.holdable;
         let dz = layout.height.map_or(0.0, |i| self.state[i]);
 
         // The model's own states (the rest of the vector stays zero, see `rk4`).
@@ -425,7 +450,7 @@ impl Simulator {
             Some(FallReason::HeightRange)
         } else if xi > lim.reach.1 || xi < lim.reach.0 {
             Some(FallReason::CapturePointBeyondReach)
-        } else if (o.x - p.foot_centre()).abs() > lim.com_far {
+        } else if (o.x - lim.foot_centre).abs() > lim.com_far {
             Some(FallReason::ComFarOutsideFoot)
         } else {
             None
@@ -433,22 +458,24 @@ impl Simulator {
         if let Some(reason) = fall {
             self.monitor.at_rest = false;
             if !self.monitor.fallen() {
-                self.monitor.outcome = Outcome::Fallen { time: t, reason };
+                self.monitor.outcome = Outcome::Fallen {
+                    time: self.time(),
+                    reason,
+                };
             }
             return free;
         }
         let x_sys = o.x;
         let tol = p.rest_tol;
-        let (foot_lo, foot_hi) = (p.cop_min(), p.cop_max());
         let at_rest = o.xd.abs() <= tol
             && (x_sys - o.cmp).abs() <= lim.rest_x
-            && (lo - 1e-12..=hi + 1e-12).contains(&xi)
-            && (foot_lo..=foot_hi).contains(&x_sys)
+            && (lim.rest_xi.0..=lim.rest_xi.1).contains(&xi)
+            && (lim.foot.0..=lim.foot.1).contains(&x_sys)
             && (layout.flywheel.is_none() || o.theta_w_dot.abs() <= tol)
             && (layout.height.is_none() || o.zd.abs() <= tol);
         self.monitor.at_rest = at_rest && !self.monitor.fallen();
         if self.monitor.at_rest && matches!(self.monitor.outcome, Outcome::Running) {
-            self.monitor.outcome = Outcome::Recovered { time: t };
+            self.monitor.outcome = Outcome::Recovered { time: self.time() };
         }
         free
     }
@@ -459,8 +486,15 @@ impl Simulator {
 pub(crate) struct Limits {
     /// Whether the capture point is the hip-free one.
     hip_free: bool,
-    /// The capture-point interval the strategies can hold.
-    holdable: (f64, f64),
+    /// The controller's fixed numbers (for external control: those of every strategy, which
+    /// the reach and rest thresholds use).
+    law: balance::Law,
+    /// The capture-point interval of the rest criterion: the holdable one, widened by 1e-12.
+    rest_xi: (f64, f64),
+    /// The foot (the CoP range), m.
+    foot: (f64, f64),
+    /// The foot's centre, m.
+    foot_centre: f64,
     /// The capture-point interval beyond which the run has fallen.
     reach: (f64, f64),
     /// The height-excursion range, with its tolerance.
@@ -487,12 +521,16 @@ impl Limits {
                 true,
             ),
         };
-        let (lo, hi) = balance::holdable(p, set);
+        let law = balance::Law::new(model, p, set);
+        let (lo, hi) = law.holdable;
         let lipm = model.lipm();
         let reach = reach_margin(model.kind(), p, control, lipm.mass);
         Limits {
             hip_free,
-            holdable: (lo, hi),
+            law,
+            rest_xi: (lo - 1e-12, hi + 1e-12),
+            foot: (p.cop_min(), p.cop_max()),
+            foot_centre: p.foot_centre(),
             reach: (lo - reach, hi + reach),
             height: (p.z_min - p.zc - 1e-9, p.z_max - p.zc + 1e-9),
             theta: p.theta_max + 1e-7,

@@ -421,7 +421,16 @@ impl Instance {
 
     /// Reads every Real output as `fmi2GetReal` would and pushes them at the current time.
     /// Allocation-free except once per batch; a failed read (none is expected) skips the sample.
+    #[inline]
     fn publish_sample(&mut self) {
+        if self.stream.is_none() {
+            // Without telemetry: nothing to move out and back.
+            return;
+        }
+        self.stream_sample();
+    }
+
+    fn stream_sample(&mut self) {
         let Some(mut stream) = self.stream.take() else {
             return;
         };

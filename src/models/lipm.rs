@@ -9,15 +9,19 @@ use crate::model::{
 };
 use crate::params::Params;
 
-/// LIPM parameters.
+/// LIPM parameters, with the two numbers the equations use at every evaluation worked out once.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Lipm {
     /// COM height in m.
-    pub zc: f64,
+    zc: f64,
     /// Lumped mass in kg.
-    pub mass: f64,
+    mass: f64,
     /// Gravity in m/s^2.
-    pub g: f64,
+    g: f64,
+    /// `omega^2 = g/Z_c` in 1/s^2 (a division each derivative would otherwise repeat).
+    w2: f64,
+    /// `omega = sqrt(g/Z_c)` in 1/s.
+    omega: f64,
 }
 
 const STATES: &[StateVar] = &[
@@ -36,16 +40,19 @@ const STATES: &[StateVar] = &[
 impl Lipm {
     /// From the parameter table: height `robot.zc`, the lumped mass.
     pub fn new(p: &Params) -> Self {
+        let w2 = p.g / p.zc;
         Self {
             zc: p.zc,
             mass: p.lumped_mass(),
             g: p.g,
+            w2,
+            omega: w2.sqrt(),
         }
     }
 
     /// Natural frequency `sqrt(g/Z_c)` in 1/s.
     pub fn omega(&self) -> f64 {
-        (self.g / self.zc).sqrt()
+        self.omega
     }
 }
 
@@ -75,7 +82,7 @@ impl BalanceModel for Lipm {
         s
     }
     fn derivative(&self, s: &State, u: &Input) -> State {
-        let w2 = self.g / self.zc;
+        let w2 = self.w2;
         let mut d = State::zeros();
         d[0] = s[1];
         d[1] = w2 * (s[0] - u.cop) + u.push / self.mass;

@@ -60,13 +60,44 @@ pub struct Memory {
     pub bang: i8,
 }
 
+/// What [`control`] needs of a run that does not change during it: the strategy set, the
+/// capture-point interval it holds, that interval's centre (the capture point's reference) and
+/// the weight that turns flywheel torque into a CMP shift. Made once per run, not at every
+/// control sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Law {
+    /// The strategies in use.
+    pub set: StrategySet,
+    /// The holdable capture-point interval ([`holdable`]), m.
+    pub holdable: (f64, f64),
+    /// Its centre, m.
+    pub centre: f64,
+    /// `m g` of the model's LIPM equivalent, N.
+    pub mg: f64,
+}
+
+impl Law {
+    /// The law of `set` on `model` with the parameters `p`.
+    pub fn new<M: BalanceModel + ?Sized>(model: &M, p: &Params, set: StrategySet) -> Self {
+        let (p_min, p_max) = holdable(p, set);
+        Self {
+            set,
+            holdable: (p_min, p_max),
+            centre: 0.5 * (p_min + p_max),
+            mg: model.lipm().mass * p.g,
+        }
+    }
+}
+
 /// Inputs from the strategy set for the state `s` (push force zero; the caller adds it), and the
 /// controller memory to keep if this input is applied. `free` is the outputs of `s` at zero
-/// input, `model.outputs(s, &Input::default())`: the run loop has them from its monitor.
+/// input, `model.outputs(s, &Input::default())`: the run loop has them from its monitor. `law`
+/// is [`Law::new`] of the same model and parameters.
+#[inline(always)]
 pub fn control<M: BalanceModel + ?Sized>(
     model: &M,
     p: &Params,
-    set: StrategySet,
+    law: &Law,
     s: &State,
     free: &Outputs,
     memory: Memory,
@@ -74,9 +105,12 @@ pub fn control<M: BalanceModel + ?Sized>(
     let mut memory = memory;
     let layout = model.layout();
     let lipm = model.lipm();
-    let (p_min, p_max) = holdable(p, set);
-    let centre = 0.5 * (p_min + p_max);
-    let mg = lipm.mass * p.g;
+    let Law {
+        set,
+        holdable: (p_min, p_max),
+        centre,
+        mg,
+    } = *law;
     let o = free;
     let xi = capture_point_of(model, free, set.hip);
     let c_star = xi + p.k_dcm * (xi - centre);

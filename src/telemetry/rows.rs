@@ -230,6 +230,10 @@ impl RowBuffer {
 
     /// Samples buffered now.
     pub fn len(&self) -> usize {
+        // Asked at every sample (`is_full`): no division while only run-loop samples are held.
+        if self.rows.is_empty() {
+            return self.samples.len();
+        }
         self.rows.len() / (self.signals.len() + 1) + self.samples.len()
     }
 
