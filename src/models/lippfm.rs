@@ -13,17 +13,24 @@ use crate::model::{
 };
 use crate::params::Params;
 
-/// LIPPFM parameters.
+/// LIPPFM parameters, with the numbers the equations use at every evaluation worked out once
+/// (the same values the expressions give each time).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Lippfm {
     /// COM height L in m.
-    pub zc: f64,
+    zc: f64,
     /// Lumped mass m in kg.
-    pub mass: f64,
+    mass: f64,
     /// Flywheel inertia I_w in kg m^2.
-    pub inertia: f64,
-    /// Gravity in m/s^2.
-    pub g: f64,
+    inertia: f64,
+    /// `omega^2 = g/L` in 1/s^2.
+    w2: f64,
+    /// `omega = sqrt(g/L)` in 1/s.
+    omega: f64,
+    /// `m L` in kg m: turns flywheel torque into a COM acceleration.
+    m_zc: f64,
+    /// `m g` in N: turns flywheel torque into a CMP shift.
+    mg: f64,
 }
 
 const STATES: &[StateVar] = &[
@@ -52,17 +59,22 @@ const STATES: &[StateVar] = &[
 impl Lippfm {
     /// From the parameter table: `robot.zc`, the lumped mass, `robot.flywheel_inertia`.
     pub fn new(p: &Params) -> Self {
+        let mass = p.lumped_mass();
+        let w2 = p.g / p.zc;
         Self {
             zc: p.zc,
-            mass: p.lumped_mass(),
+            mass,
             inertia: p.flywheel_inertia,
-            g: p.g,
+            w2,
+            omega: w2.sqrt(),
+            m_zc: mass * p.zc,
+            mg: mass * p.g,
         }
     }
 
     /// Natural frequency `sqrt(g/L)` in 1/s.
     pub fn omega(&self) -> f64 {
-        (self.g / self.zc).sqrt()
+        self.omega
     }
 }
 
@@ -98,10 +110,10 @@ impl BalanceModel for Lippfm {
         s
     }
     fn derivative(&self, s: &State, u: &Input) -> State {
-        let w2 = self.g / self.zc;
+        let w2 = self.w2;
         let mut d = State::zeros();
         d[0] = s[1];
-        d[1] = w2 * (s[0] - u.cop) - u.tau_w / (self.mass * self.zc) + u.push / self.mass;
+        d[1] = w2 * (s[0] - u.cop) - u.tau_w / self.m_zc + u.push / self.mass;
         d[2] = s[3];
         d[3] = u.tau_w / self.inertia;
         d
@@ -114,7 +126,7 @@ impl BalanceModel for Lippfm {
             zd: 0.0,
             zmp: u.cop,
             cp: s[0] + s[1] / self.omega(),
-            cmp: u.cop + u.tau_w / (self.mass * self.g),
+            cmp: u.cop + u.tau_w / self.mg,
             theta_w: s[2],
             theta_w_dot: s[3],
         }
