@@ -524,7 +524,7 @@ impl Limits {
         let law = balance::Law::new(model, p, set);
         let (lo, hi) = law.holdable;
         let lipm = model.lipm();
-        let reach = reach_margin(model.kind(), p, control, lipm.mass);
+        let reach = reach_margin(model.kind(), p, control, law.mg);
         Limits {
             hip_free,
             law,
@@ -541,7 +541,8 @@ impl Limits {
 }
 
 /// How far beyond the foot the capture point may be before no actuator can bring it back.
-fn reach_margin(kind: ModelKind, p: &Params, control: Control, mass: f64) -> f64 {
+/// `mg` is the weight of the model's LIPM equivalent, N.
+fn reach_margin(kind: ModelKind, p: &Params, control: Control, mg: f64) -> f64 {
     let (hip, height) = match control {
         Control::Strategy(s) => (s.hip, s.height),
         Control::External => (true, true),
@@ -549,7 +550,7 @@ fn reach_margin(kind: ModelKind, p: &Params, control: Control, mass: f64) -> f64
     let caps = kind.capabilities();
     let mut margin = 1e-9;
     if hip && caps.flywheel {
-        margin += p.tau_max / (mass * p.g);
+        margin += p.tau_max / mg;
     }
     if height && caps.height {
         margin += 0.01;

@@ -430,6 +430,8 @@ impl Instance {
         self.stream_sample();
     }
 
+    /// [`Instance::publish_sample`] with a stream open (out of line: the step inlines only the
+    /// check above).
     fn stream_sample(&mut self) {
         let Some(mut stream) = self.stream.take() else {
             return;

@@ -16,8 +16,6 @@ pub struct Lipm {
     zc: f64,
     /// Lumped mass in kg.
     mass: f64,
-    /// Gravity in m/s^2.
-    g: f64,
     /// `omega^2 = g/Z_c` in 1/s^2 (a division each derivative would otherwise repeat).
     w2: f64,
     /// `omega = sqrt(g/Z_c)` in 1/s.
@@ -44,7 +42,6 @@ impl Lipm {
         Self {
             zc: p.zc,
             mass: p.lumped_mass(),
-            g: p.g,
             w2,
             omega: w2.sqrt(),
         }
