@@ -5,7 +5,9 @@
 //! only; and each file sink alone); and the cost per step the Publisher adds to a 1 kHz
 //! (dt = 1 ms) simulation: paced to real time with the recorder running, and CPU-bound with a
 //! subscriber that only counts and with the full recorder on the same cores.
-//! Run: `cargo bench --workspace --bench telemetry` (env IPM_BENCH_SAMPLES, default 2e6).
+//! Run: `cargo bench --workspace --bench telemetry` (env IPM_BENCH_SAMPLES, default 2e6;
+//! IPM_BENCH_PART = `zenoh`, `sinks`, `end-to-end` or `simulation` runs that part alone, e.g.
+//! under a profiler).
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
@@ -359,11 +361,19 @@ fn main() {
     } else {
         20_000
     };
-    println!(
-        "raw zenoh pub/sub, 251-byte messages, two sessions over TCP loopback: {:.0} msg/s",
-        raw_zenoh(n)
-    );
-    for which in ["mcap", "rrd"] {
+    let part = std::env::var("IPM_BENCH_PART").unwrap_or_default();
+    let run = |name: &str| part.is_empty() || part == name;
+    if !["", "zenoh", "sinks", "end-to-end", "simulation"].contains(&part.as_str()) {
+        eprintln!("IPM_BENCH_PART={part}: not a part (zenoh, sinks, end-to-end, simulation)");
+        std::process::exit(2);
+    }
+    if run("zenoh") {
+        println!(
+            "raw zenoh pub/sub, 251-byte messages, two sessions over TCP loopback: {:.0} msg/s",
+            raw_zenoh(n)
+        );
+    }
+    for which in ["mcap", "rrd"].into_iter().filter(|_| run("sinks")) {
         // Alternating, so drift of the machine hits both alike.
         let (with, without) = (sink_only(n, which, true), sink_only(n, which, false));
         println!(
@@ -371,9 +381,13 @@ fn main() {
             without / with
         );
     }
-    let (rate, dropped) = end_to_end(n, true);
-    println!("end to end publisher -> zenoh -> recorder -> MCAP + RRD: {rate:.0} samples/s (16 signals each), dropped {dropped}");
-    let (rate, dropped) = end_to_end(n, false);
-    println!("end to end publisher -> zenoh -> recorder -> MCAP only: {rate:.0} samples/s, dropped {dropped}");
-    slowdown(n.min(1_000_000), if n >= 1_000_000 { 3000 } else { 300 });
+    if run("end-to-end") {
+        let (rate, dropped) = end_to_end(n, true);
+        println!("end to end publisher -> zenoh -> recorder -> MCAP + RRD: {rate:.0} samples/s (16 signals each), dropped {dropped}");
+        let (rate, dropped) = end_to_end(n, false);
+        println!("end to end publisher -> zenoh -> recorder -> MCAP only: {rate:.0} samples/s, dropped {dropped}");
+    }
+    if run("simulation") {
+        slowdown(n.min(1_000_000), if n >= 1_000_000 { 3000 } else { 300 });
+    }
 }

@@ -35,7 +35,7 @@ use serde_json::{json, Value};
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
 
 use super::format::{time_nanos, Event, EventKind, RunParams, Signal, StateBatch};
-use super::foxglove_msgs::{encode, event_log, frame_transforms, scene_update, schema};
+use super::foxglove_msgs::{encode, encode_scene, event_log, frame_transforms, schema};
 use super::keys::{key, StreamKind};
 use super::mcap_writer::McapWriter;
 use super::protobuf::FlatMessage;
@@ -299,14 +299,7 @@ impl<W: Write> McapSink<W> {
             let t = b.time[r];
             let mut shapes = scene.drawing.fixed_shapes();
             shapes.extend(scene.drawing.shapes(b, r));
-            let update = scene_update(&b.unit, t, &shapes);
-            if let Err(message) = encode(&update, &mut buf) {
-                result = Err(TelemetryError::Mcap {
-                    path: self.path.clone(),
-                    message,
-                });
-                break;
-            }
+            encode_scene(&b.unit, t, &shapes, &mut buf);
             let tf = frame_transforms(t, &shapes);
             let t = time_nanos(t);
             let w = self.writer()?;

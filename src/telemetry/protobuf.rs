@@ -38,6 +38,63 @@ fn varint_field(out: &mut Vec<u8>, field: u64, v: u64) {
     varint(out, v);
 }
 
+/// Writes proto3 messages of known types field by field, as prost does: fields in the order
+/// they are written (write them in field-number order), scalars equal to their default left
+/// out, nested messages length-prefixed after their content is written, so nothing is built
+/// or measured twice. Used for Foxglove's messages written at every pose
+/// ([`super::foxglove_msgs`]).
+pub struct Proto3<'a>(pub &'a mut Vec<u8>);
+
+impl Proto3<'_> {
+    /// A `double` field (left out when it is 0; `-0.0` too, as prost does).
+    pub fn double(&mut self, field: u64, v: f64) {
+        if v != 0.0 {
+            key(self.0, field, WIRE_I64);
+            self.0.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+
+    /// A varint field (`uint32`, `bool`, an enum; left out when it is 0).
+    pub fn varint(&mut self, field: u64, v: u64) {
+        if v != 0 {
+            varint_field(self.0, field, v);
+        }
+    }
+
+    /// A `string` field (left out when empty).
+    pub fn string(&mut self, field: u64, s: &str) {
+        if !s.is_empty() {
+            len_field(self.0, field, s.as_bytes());
+        }
+    }
+
+    /// A message field (always written, even empty: a set optional field), its content
+    /// written by `content`.
+    pub fn message(&mut self, field: u64, content: impl FnOnce(&mut Proto3<'_>)) {
+        key(self.0, field, WIRE_LEN);
+        let at = self.0.len();
+        // One byte for the length, the most a message under 128 bytes needs; longer ones
+        // move their content up to make room.
+        self.0.push(0);
+        content(&mut Proto3(self.0));
+        let len = self.0.len() - at - 1;
+        if len < 0x80 {
+            self.0[at] = len as u8;
+        } else {
+            let mut prefix = [0u8; 10];
+            let (mut v, mut n) = (len as u64, 0);
+            while v >= 0x80 {
+                prefix[n] = (v as u8) | 0x80;
+                v >>= 7;
+                n += 1;
+            }
+            prefix[n] = v as u8;
+            self.0[at] = prefix[0];
+            self.0.splice(at + 1..at + 1, prefix[1..=n].iter().copied());
+        }
+    }
+}
+
 /// `name` as a protobuf identifier: other characters become `_`, a leading digit gets `_`.
 pub fn identifier(name: &str) -> String {
     let mut s: String = name
@@ -58,8 +115,11 @@ pub struct FlatMessage {
     pub full_name: String,
     /// Field names (protobuf identifiers, unique, `time` first).
     pub fields: Vec<String>,
-    /// The encoded key of each field.
-    tags: Vec<Vec<u8>>,
+    /// A message of zeros with every key in place: a message is this with its doubles
+    /// written in (its length never changes, every field is written).
+    template: Vec<u8>,
+    /// Where each field's double starts in `template`.
+    offsets: Vec<usize>,
     /// The name of the trailing `string` field holding the unit (shared messages only).
     pub unit_field: Option<String>,
 }
@@ -79,17 +139,18 @@ impl FlatMessage {
             }
             names.push(candidate);
         }
-        let tags = (1..=names.len() as u64)
-            .map(|field| {
-                let mut t = Vec::new();
-                key(&mut t, field, WIRE_I64);
-                t
-            })
-            .collect();
+        let mut template = Vec::new();
+        let mut offsets = Vec::new();
+        for field in 1..=names.len() as u64 {
+            key(&mut template, field, WIRE_I64);
+            offsets.push(template.len());
+            template.extend_from_slice(&[0; 8]);
+        }
         Self {
             full_name: format!("ipm.{}", identifier(name)),
             fields: names,
-            tags,
+            template,
+            offsets,
             unit_field: None,
         }
     }
@@ -153,12 +214,15 @@ impl FlatMessage {
         s
     }
 
-    /// Encodes one message: `values` are the fields in order, `time` first.
+    /// Encodes one message: `values` are the fields in order, `time` first (fields without
+    /// a value are 0; values beyond the fields are ignored).
     pub fn encode(&self, out: &mut Vec<u8>, values: impl IntoIterator<Item = f64>) {
         out.clear();
-        for (tag, v) in self.tags.iter().zip(values) {
-            out.extend_from_slice(tag);
-            out.extend_from_slice(&v.to_le_bytes());
+        out.extend_from_slice(&self.template);
+        for (&at, v) in self.offsets.iter().zip(values) {
+            if let Some(slot) = out.get_mut(at..at + 8) {
+                slot.copy_from_slice(&v.to_le_bytes());
+            }
         }
     }
 
@@ -304,6 +368,9 @@ mod tests {
         let back = decode_flat(&out).unwrap();
         assert_eq!(back[..3], [0.5, -1.0, 0.0]);
         assert!(back[3].is_nan() && back[4] == 2.0);
+        // The buffer is reused: a second message replaces the first.
+        m.encode(&mut out, [1.0, 2.0]);
+        assert_eq!(decode_flat(&out).unwrap(), [1.0, 2.0, 0.0, 0.0, 0.0]);
         assert!(decode_flat(&out[..out.len() - 1]).is_err());
         assert!(
             decode_flat(&[0x08, 1]).is_err(),
