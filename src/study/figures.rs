@@ -33,6 +33,19 @@ trait Chart {
         DB::ErrorType: 'static;
 }
 
+/// Writes 8-bit RGB pixels as a PNG file. (The `png` crate directly, not plotters' encoder:
+/// that one brings a second version of the `image` crate into the build.)
+fn write_png(path: &Path, (width, height): (u32, u32), rgb: &[u8]) -> DrawResult {
+    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut encoder = png::Encoder::new(file, width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(rgb)?;
+    writer.finish()?;
+    Ok(())
+}
+
 /// Writes `<stem>.png` and `<stem>.svg` in `dir` with the same drawing.
 fn both(dir: &Path, stem: &str, size: (u32, u32), fig: &impl Chart) -> Result<(), FigureError> {
     let png = dir.join(format!("{stem}.png"));
@@ -41,11 +54,13 @@ fn both(dir: &Path, stem: &str, size: (u32, u32), fig: &impl Chart) -> Result<()
         path: p.display().to_string(),
         message: e.to_string(),
     };
+    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
     {
-        let root = BitMapBackend::new(&png, size).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
         fig.draw(&root).map_err(|e| fail(&png, e))?;
         root.present().map_err(|e| fail(&png, e.into()))?;
     }
+    write_png(&png, size, &rgb).map_err(|e| fail(&png, e))?;
     {
         let root = SVGBackend::new(&svg, size).into_drawing_area();
         fig.draw(&root).map_err(|e| fail(&svg, e))?;
