@@ -71,8 +71,8 @@ fn pose(w: &mut Proto3<'_>, at: [f64; 3], yaw: f64, pitch: f64) {
     };
     let (sy, cy) = half_sin_cos(yaw);
     let (sp, cp) = half_sin_cos(pitch);
-    w.message(1, |v| xyz(v, at)); // position
-                                  // q = q_yaw * q_pitch.
+    // position, then orientation: q = q_yaw * q_pitch.
+    w.message(1, |v| xyz(v, at));
     w.message(2, |q| {
         q.double(1, -sy * sp);
         q.double(2, cy * sp);
@@ -92,6 +92,7 @@ pub fn encode_scene(unit: &str, time: f64, shapes: &[Shape], out: &mut Vec<u8>) 
     Proto3(out).message(2, |e| {
         // SceneUpdate.entities
         let (sec, nsec) = sec_nsec(time);
+        // timestamp: sec, nsec
         e.message(1, |t| {
             t.varint(1, sec.into());
             t.varint(2, nsec.into());
@@ -102,6 +103,7 @@ pub fn encode_scene(unit: &str, time: f64, shapes: &[Shape], out: &mut Vec<u8>) 
             let Shape::Arrows(_, arrows, rgb) = shape else {
                 continue;
             };
+            // arrows
             for &(origin, v) in arrows {
                 let length = v[0].hypot(v[2]);
                 // Foxglove's arrow points along +x of its pose.
@@ -124,6 +126,7 @@ pub fn encode_scene(unit: &str, time: f64, shapes: &[Shape], out: &mut Vec<u8>) 
             let Shape::Boxes(_, boxes) = shape else {
                 continue;
             };
+            // cubes
             for b in boxes {
                 e.message(8, |c| {
                     c.message(1, |p| pose(p, b.centre, 0.0, b.pitch));
@@ -136,6 +139,7 @@ pub fn encode_scene(unit: &str, time: f64, shapes: &[Shape], out: &mut Vec<u8>) 
             let Shape::Balls(_, balls) = shape else {
                 continue;
             };
+            // spheres
             for b in balls {
                 e.message(9, |s| {
                     s.message(1, |p| pose(p, b.centre, 0.0, 0.0));
@@ -148,6 +152,7 @@ pub fn encode_scene(unit: &str, time: f64, shapes: &[Shape], out: &mut Vec<u8>) 
             let Shape::Lines(_, strips, rgb) = shape else {
                 continue;
             };
+            // lines
             for strip in strips {
                 e.message(11, |l| {
                     l.varint(1, line_primitive::Type::LineStrip as u64); // type
@@ -165,6 +170,7 @@ pub fn encode_scene(unit: &str, time: f64, shapes: &[Shape], out: &mut Vec<u8>) 
             let Shape::Balls("points", balls) = shape else {
                 continue;
             };
+            // texts
             for b in balls {
                 let [x, y, z] = b.centre;
                 e.message(13, |t| {
