@@ -15,12 +15,21 @@ const WIRE_LEN: u64 = 2;
 /// Wire type of a varint field.
 const WIRE_VARINT: u64 = 0;
 
-fn varint(out: &mut Vec<u8>, mut v: u64) {
+/// `v` as a varint: its bytes and how many there are.
+fn varint_bytes(mut v: u64) -> ([u8; 10], usize) {
+    let (mut bytes, mut n) = ([0u8; 10], 0);
     while v >= 0x80 {
-        out.push((v as u8) | 0x80);
+        bytes[n] = (v as u8) | 0x80;
         v >>= 7;
+        n += 1;
     }
-    out.push(v as u8);
+    bytes[n] = v as u8;
+    (bytes, n + 1)
+}
+
+fn varint(out: &mut Vec<u8>, v: u64) {
+    let (bytes, n) = varint_bytes(v);
+    out.extend_from_slice(&bytes[..n]);
 }
 
 fn key(out: &mut Vec<u8>, field: u64, wire: u64) {
@@ -77,20 +86,10 @@ impl Proto3<'_> {
         // move their content up to make room.
         self.0.push(0);
         content(&mut Proto3(self.0));
-        let len = self.0.len() - at - 1;
-        if len < 0x80 {
-            self.0[at] = len as u8;
-        } else {
-            let mut prefix = [0u8; 10];
-            let (mut v, mut n) = (len as u64, 0);
-            while v >= 0x80 {
-                prefix[n] = (v as u8) | 0x80;
-                v >>= 7;
-                n += 1;
-            }
-            prefix[n] = v as u8;
-            self.0[at] = prefix[0];
-            self.0.splice(at + 1..at + 1, prefix[1..=n].iter().copied());
+        let (prefix, n) = varint_bytes((self.0.len() - at - 1) as u64);
+        self.0[at] = prefix[0];
+        if n > 1 {
+            self.0.splice(at + 1..at + 1, prefix[1..n].iter().copied());
         }
     }
 }
