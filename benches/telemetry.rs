@@ -350,6 +350,9 @@ fn slowdown(steps: u64, paced_steps: u64) {
     );
 }
 
+/// The parts `IPM_BENCH_PART` can pick, in the order a full run takes them.
+const PARTS: [&str; 4] = ["zenoh", "sinks", "end-to-end", "simulation"];
+
 fn main() {
     let n: u64 = std::env::var("IPM_BENCH_SAMPLES")
         .ok()
@@ -362,11 +365,14 @@ fn main() {
         20_000
     };
     let part = std::env::var("IPM_BENCH_PART").unwrap_or_default();
-    let run = |name: &str| part.is_empty() || part == name;
-    if !["", "zenoh", "sinks", "end-to-end", "simulation"].contains(&part.as_str()) {
-        eprintln!("IPM_BENCH_PART={part}: not a part (zenoh, sinks, end-to-end, simulation)");
+    if !part.is_empty() && !PARTS.contains(&part.as_str()) {
+        eprintln!("IPM_BENCH_PART={part}: not a part ({})", PARTS.join(", "));
         std::process::exit(2);
     }
+    let run = |name: &str| {
+        debug_assert!(PARTS.contains(&name), "{name} is not in PARTS");
+        part.is_empty() || part == name
+    };
     if run("zenoh") {
         println!(
             "raw zenoh pub/sub, 251-byte messages, two sessions over TCP loopback: {:.0} msg/s",
