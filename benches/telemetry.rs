@@ -4,7 +4,10 @@
 //! to end samples per second (Publisher -> Zenoh -> Recorder -> MCAP + RRD on disk, and MCAP
 //! only; and each file sink alone); and the cost per step the Publisher adds to a 1 kHz
 //! (dt = 1 ms) simulation: paced to real time with the recorder running, and CPU-bound with a
-//! subscriber that only counts and with the full recorder on the same cores.
+//! subscriber that only counts and with the full recorder on the same cores. The simulation
+//! lines alternate without and with, five rounds each, and give medians: busy wall time, and
+//! the simulation thread's own CPU time (Linux's schedstat), which time it spends preempted by
+//! the other threads does not count in.
 //! Run: `cargo bench --workspace --bench telemetry` (env IPM_BENCH_SAMPLES, default 2e6;
 //! IPM_BENCH_PART = `zenoh`, `sinks`, `end-to-end` or `simulation` runs that part alone, e.g.
 //! under a profiler).
@@ -187,9 +190,42 @@ fn sink_only(n: u64, which: &str, pendulum: bool) -> f64 {
     n as f64 / start.elapsed().as_secs_f64()
 }
 
+/// The calling thread's CPU time so far in ns, from Linux's `/proc/thread-self/schedstat`
+/// (its first field), so that time the thread spends preempted is not counted; 0 elsewhere.
+fn thread_cpu_ns() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
+}
+
+/// How often the calling thread was preempted so far (Linux's involuntary context switches).
+fn thread_preemptions() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("nonvoluntary_ctxt_switches:"))?
+                .trim()
+                .parse()
+                .ok()
+        })
+        .unwrap_or(0)
+}
+
+/// Per step of a [`sim_loop`], in s.
+#[derive(Clone, Copy)]
+struct PerStep {
+    /// Busy wall time (simulation + observer, without the sleeps).
+    busy: f64,
+    /// The simulation thread's own CPU time.
+    cpu: f64,
+    /// Times the simulation thread was preempted (a fraction: per step).
+    preempted: f64,
+}
+
 /// A 1 kHz (dt = 1 ms) ELIPPFM simulation with all strategies; `pace` sleeps to real time.
-/// Returns the busy time per step (simulation + observer, without the sleeps), in s.
-fn sim_loop(steps: u64, obs: &mut dyn Observer, pace: bool) -> f64 {
+fn sim_loop(steps: u64, obs: &mut dyn Observer, pace: bool) -> PerStep {
     let set = StrategySet {
         ankle: true,
         hip: true,
@@ -199,6 +235,8 @@ fn sim_loop(steps: u64, obs: &mut dyn Observer, pace: bool) -> f64 {
     let mut sim = Simulator::new(ModelKind::Elippfm, p, Control::Strategy(set), 0.0, 0.2, 0.0)
         .expect("simulator");
     let start = Instant::now();
+    let cpu_start = thread_cpu_ns();
+    let pre = thread_preemptions();
     let mut busy = Duration::ZERO;
     for i in 0..steps {
         let t0 = Instant::now();
@@ -218,10 +256,15 @@ fn sim_loop(steps: u64, obs: &mut dyn Observer, pace: bool) -> f64 {
             }
         }
     }
+    let cpu = (thread_cpu_ns() - cpu_start) as f64 * 1e-9;
     if !pace {
         busy = start.elapsed();
     }
-    busy.as_secs_f64() / steps as f64
+    PerStep {
+        busy: busy.as_secs_f64() / steps as f64,
+        cpu: cpu / steps as f64,
+        preempted: (thread_preemptions() - pre) as f64 / steps as f64,
+    }
 }
 
 /// A recorder in this process writing MCAP + RRD (or, with `files` false, only counting what
@@ -252,17 +295,46 @@ fn recorder(dir: &std::path::Path, files: bool) -> (String, Arc<AtomicBool>, Rec
     (ep, stop, std::thread::spawn(move || rec.run(&s2, None)))
 }
 
-/// Busy time per step without and with a publisher; (without, with, dropped, recorded).
-fn with_publisher(steps: u64, pace: bool, files: bool) -> (f64, f64, u64, u64) {
+/// Per step without and with a publisher; (without, with, dropped, recorded).
+/// [`sim_loop`] with `a` and with `b` in turn, `ROUNDS` times `steps / ROUNDS` steps each, so
+/// that the machine's drift (large on this shared 2-core machine) hits both alike; the medians.
+fn alternate(
+    steps: u64,
+    a: &mut dyn Observer,
+    b: &mut dyn Observer,
+    pace: bool,
+) -> (PerStep, PerStep) {
+    const ROUNDS: usize = 5;
+    let each = (steps / ROUNDS as u64).max(1);
+    let (mut ra, mut rb) = (Vec::new(), Vec::new());
+    for _ in 0..ROUNDS {
+        ra.push(sim_loop(each, a, pace));
+        rb.push(sim_loop(each, b, pace));
+    }
+    let median = |r: &[PerStep]| {
+        let mid = |f: fn(&PerStep) -> f64| {
+            let mut v: Vec<f64> = r.iter().map(f).collect();
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        PerStep {
+            busy: mid(|p| p.busy),
+            cpu: mid(|p| p.cpu),
+            preempted: mid(|p| p.preempted),
+        }
+    };
+    (median(&ra), median(&rb))
+}
+
+fn with_publisher(steps: u64, pace: bool, files: bool) -> (PerStep, PerStep, u64, u64) {
     let dir = tempfile::tempdir().expect("tempdir");
     let (ep, stop, h) = recorder(dir.path(), files);
-    let base = sim_loop(steps, &mut Discard, pace);
     let mut pc = PublisherConfig::new("slow", "elippfm");
     pc.zenoh = ZenohOptions::connect_to(ep);
     pc.wait_for_subscriber = Duration::from_secs(10);
     let signals = model_signals(ModelKind::Elippfm);
     let mut p = Publisher::open(pc, signals, serde_json::json!({})).expect("publisher");
-    let with = sim_loop(steps, &mut p, pace);
+    let (base, with) = alternate(steps, &mut Discard, &mut p, pace);
     let stats = p.close();
     std::thread::sleep(Duration::from_millis(500));
     stop.store(true, Ordering::SeqCst);
@@ -304,7 +376,6 @@ impl Observer for BufferOnly {
 
 fn slowdown(steps: u64, paced_steps: u64) {
     let signals = model_signals(ModelKind::Elippfm);
-    let base = sim_loop(steps, &mut Discard, false);
     for (columns, what) in [
         (
             false,
@@ -316,7 +387,8 @@ fn slowdown(steps: u64, paced_steps: u64) {
             rows: ipm::telemetry::rows::RowBuffer::new("b", "u", signals.clone(), 1000),
             columns,
         };
-        let with = sim_loop(steps, &mut buffer, false);
+        let (base, with) = alternate(steps, &mut Discard, &mut buffer, false);
+        let (base, with) = (base.busy, with.busy);
         println!(
             "same simulation CPU-bound, samples only buffered (no network), {what}: {:.0} ns/step without, {:.0} with: +{:.0} ns/step = {:.1} %",
             base * 1e9,
@@ -325,32 +397,47 @@ fn slowdown(steps: u64, paced_steps: u64) {
             (with / base - 1.0) * 100.0,
         );
     }
+    // The simulation thread's own CPU time (what the publisher's design keeps it to) next to
+    // the busy wall time (which also counts the time it is preempted by the other threads).
+    let cpu = |base: PerStep, with: PerStep| {
+        format!(
+            "the simulation thread's own CPU time {:.0} ns/step without, {:.0} with: +{:.0} ns/step = {:.1} % (preempted {:.2} and {:.2} times per 1000 steps)",
+            base.cpu * 1e9,
+            with.cpu * 1e9,
+            (with.cpu - base.cpu) * 1e9,
+            (with.cpu / base.cpu - 1.0) * 100.0,
+            base.preempted * 1e3,
+            with.preempted * 1e3,
+        )
+    };
     let (base, with, dropped, recorded) = with_publisher(paced_steps, true, true);
     println!(
-        "1 kHz simulation in real time (ELIPPFM, {paced_steps} steps of 1 ms) with the recorder writing MCAP + RRD in this process: busy {:.0} ns/step without, {:.0} ns/step with the publisher: +{:.0} ns = {:.4} % of the 1 ms step; recorded {recorded} of {paced_steps} samples, dropped {dropped}",
-        base * 1e9,
-        with * 1e9,
-        (with - base) * 1e9,
-        (with - base) / 1e-3 * 100.0,
+        "1 kHz simulation in real time (ELIPPFM, {paced_steps} steps of 1 ms) with the recorder writing MCAP + RRD in this process: busy {:.0} ns/step without, {:.0} ns/step with the publisher: +{:.0} ns = {:.4} % of the 1 ms step; {}; recorded {recorded} of {paced_steps} samples, dropped {dropped}",
+        base.busy * 1e9,
+        with.busy * 1e9,
+        (with.busy - base.busy) * 1e9,
+        (with.busy - base.busy) / 1e-3 * 100.0,
+        cpu(base, with),
     );
     let (base, with, dropped, _) = with_publisher(steps, false, false);
     println!(
-        "same simulation CPU-bound, the subscriber only counting: {:.0} ns/step without, {:.0} ns/step with the publisher: +{:.0} ns/step = {:.1} %; dropped {dropped}",
-        base * 1e9,
-        with * 1e9,
-        (with - base) * 1e9,
-        (with / base - 1.0) * 100.0,
+        "same simulation CPU-bound, the subscriber only counting: {:.0} ns/step without, {:.0} ns/step with the publisher: +{:.0} ns/step = {:.1} %; {}; dropped {dropped}",
+        base.busy * 1e9,
+        with.busy * 1e9,
+        (with.busy - base.busy) * 1e9,
+        (with.busy / base.busy - 1.0) * 100.0,
+        cpu(base, with),
     );
     let (base, with, dropped, recorded) = with_publisher(steps, false, true);
     println!(
-        "same simulation CPU-bound, the recorder writing MCAP + RRD on the same 2 cores: {:.0} ns/step without, {:.0} ns/step with: +{:.1} %; recorded {recorded}, dropped {dropped} (the publisher drops rather than slow the simulation when the recorder falls behind)",
-        base * 1e9,
-        with * 1e9,
-        (with / base - 1.0) * 100.0,
+        "same simulation CPU-bound, the recorder writing MCAP + RRD on the same 2 cores: {:.0} ns/step without, {:.0} ns/step with: +{:.1} %; {}; recorded {recorded}, dropped {dropped} (the publisher drops rather than slow the simulation when the recorder falls behind)",
+        base.busy * 1e9,
+        with.busy * 1e9,
+        (with.busy / base.busy - 1.0) * 100.0,
+        cpu(base, with),
     );
 }
 
-/// The parts `IPM_BENCH_PART` can pick, in the order a full run takes them.
 const PARTS: [&str; 4] = ["zenoh", "sinks", "end-to-end", "simulation"];
 
 fn main() {

@@ -120,7 +120,8 @@ enum Outgoing {
 pub struct Publisher {
     stream: UnitStream,
     queue: Queue,
-    batch_started: Option<Instant>,
+    /// When the first sample buffered now came.
+    batch_started: Instant,
     max_delay: Duration,
     close_timeout: Duration,
     done: Option<Receiver<PublisherStats>>,
@@ -280,7 +281,7 @@ impl Publisher {
                 tx: Some(tx),
                 stats,
             },
-            batch_started: None,
+            batch_started: Instant::now(),
             max_delay: config.max_delay,
             close_timeout: config.close_timeout,
             done: Some(done_rx),
@@ -297,21 +298,18 @@ impl Publisher {
     /// Adds one sample given as values in signal order (engines and FMUs that read their
     /// variables themselves). Never blocks on the network.
     pub fn push(&mut self, time: f64, values: &[f64]) {
-        self.note_sample();
         self.stream.push(time, values, &mut self.queue);
         self.after_sample();
     }
 
     /// Sends an event now (after the samples buffered so far). Never blocks on the network.
     pub fn event(&mut self, time: f64, kind: EventKind, detail: &str) {
-        self.batch_started = None;
         self.stream
             .event(time, kind, detail.to_string(), &mut self.queue);
     }
 
     /// Sends the buffered samples now, however few.
     pub fn flush(&mut self) {
-        self.batch_started = None;
         self.stream.flush(&mut self.queue);
     }
 
@@ -358,27 +356,19 @@ impl Publisher {
         stats
     }
 
-    fn note_sample(&mut self) {
-        if self.batch_started.is_none() {
-            self.batch_started = Some(Instant::now());
-        }
-    }
-
-    /// Counts the sample; sends a batch that has waited `max_delay` however few rows it holds
-    /// (the stream itself sends full ones).
+    /// Counts the sample; notes when a batch starts, and sends one that has waited
+    /// `max_delay` however few rows it holds (the stream itself sends full ones).
+    #[inline]
     fn after_sample(&mut self) {
         self.queue.stats.samples = self.stream.samples();
         let buffered = self.stream.buffered();
-        if buffered == 0 {
-            self.batch_started = None;
-            return;
-        }
-        // Checking the clock costs ~20 ns: do it once every 64 samples only.
-        let late = buffered.is_multiple_of(64)
-            && self
-                .batch_started
-                .is_some_and(|t| t.elapsed() >= self.max_delay);
-        if late {
+        // Reading the clock costs ~20 ns: at a batch's first sample, then every 64th only.
+        if buffered == 1 {
+            self.batch_started = Instant::now();
+        } else if buffered.is_multiple_of(64)
+            && buffered != 0
+            && self.batch_started.elapsed() >= self.max_delay
+        {
             self.flush();
         }
     }
@@ -441,7 +431,6 @@ impl Observer for Publisher {
     /// it. Events go first so that a recorder holding a unit's last sample has every event
     /// up to it (Zenoh keeps one session's order at one priority).
     fn on_sample(&mut self, sample: &Sample) {
-        self.note_sample();
         self.stream.sample(sample, &mut self.queue);
         self.after_sample();
     }

@@ -7,13 +7,15 @@
 //! values to one flat buffer. Reading each signal out of the samples and turning rows into the
 //! format's columns happen on the thread that sends or writes them ([`RowBlock::into_batch`]).
 
+use std::sync::{Arc, Mutex};
+
 use serde_json::Value;
 
 use crate::run::Sample;
 use crate::unit::Observed;
 
 use super::format::{Event, EventKind, RunParams, Signal, StateBatch};
-use super::signals::{sample_values, EventDetector, SignalReader};
+use super::signals::{sample_values, EventDetector, SampleEvents, SignalReader};
 
 /// Where a [`UnitStream`] hands its batches and events, in stream order.
 pub trait Destination {
@@ -49,9 +51,9 @@ impl UnitStream {
     /// The announcement of the stream: its columns and `params` (a JSON object).
     pub fn announcement(&self, params: Value) -> RunParams {
         RunParams {
-            run: self.rows.run.clone(),
-            unit: self.rows.unit.clone(),
-            signals: self.rows.signals.clone(),
+            run: self.rows.columns.run.clone(),
+            unit: self.rows.columns.unit.clone(),
+            signals: self.rows.columns.signals.clone(),
             params,
             software: super::software(),
         }
@@ -59,12 +61,12 @@ impl UnitStream {
 
     /// The run id.
     pub fn run(&self) -> &str {
-        &self.rows.run
+        &self.rows.columns.run
     }
 
     /// The unit name.
     pub fn unit(&self) -> &str {
-        &self.rows.unit
+        &self.rows.columns.unit
     }
 
     /// The signals, in column order.
@@ -91,22 +93,33 @@ impl UnitStream {
 
     /// A run-loop sample: first the events it implies (push start/end, recovered, fallen),
     /// then its row.
+    #[inline]
     pub fn sample(&mut self, s: &Sample, to: &mut impl Destination) {
-        let kinds: Vec<EventKind> = self.detector.detect(s).collect();
-        for kind in kinds {
-            self.event(s.time, kind, String::new(), to);
+        let events = self.detector.detect(s);
+        if !events.is_empty() {
+            self.events_at(s.time, events, to);
         }
         self.samples += 1;
         self.rows.push_sample(s);
         self.hand_over_if_full(to);
     }
 
+    /// The events a sample implies; kept out of [`UnitStream::sample`], which the simulation
+    /// thread runs at every step, since few samples have any.
+    #[cold]
+    #[inline(never)]
+    fn events_at(&mut self, time: f64, events: SampleEvents, to: &mut impl Destination) {
+        for kind in events {
+            self.event(time, kind, String::new(), to);
+        }
+    }
+
     /// An event now, after the rows buffered so far.
     pub fn event(&mut self, time: f64, kind: EventKind, detail: String, to: &mut impl Destination) {
         self.flush(to);
         let e = Event {
-            run: self.rows.run.clone(),
-            unit: self.rows.unit.clone(),
+            run: self.rows.columns.run.clone(),
+            unit: self.rows.columns.unit.clone(),
             seq: self.event_seq,
             time,
             kind,
@@ -130,15 +143,77 @@ impl UnitStream {
     }
 }
 
-/// Builds batches of a fixed signal list.
-#[derive(Debug, Clone)]
-pub struct RowBuffer {
+/// What every block of one stream shares: whose it is, its columns and the spare buffers.
+/// Blocks hold it by reference, so handing one over copies no string.
+#[derive(Debug)]
+struct Columns {
     run: String,
     unit: String,
     signals: Vec<Signal>,
     /// How each signal is read from a run-loop sample.
     readers: Vec<SignalReader>,
+    /// Samples per full block.
+    block_len: usize,
+    spares: Mutex<Spares>,
+}
+
+/// Buffers of blocks that were read (or dropped), for the next blocks: the simulation thread
+/// then writes into memory it already has, where a new block would be a fresh allocation
+/// whose pages fault in (and a freed one may go back to the system).
+#[derive(Debug, Default)]
+struct Spares {
+    rows: Vec<Vec<f64>>,
+    samples: Vec<Vec<Sample>>,
+}
+
+/// Spare buffers kept per stream and kind: one being read, one queued, a few to spare.
+const SPARES: usize = 4;
+
+impl Columns {
+    /// Samples per block, times the values per row for rows.
+    fn room(&self, rows: bool) -> usize {
+        if rows {
+            self.block_len * (self.signals.len() + 1)
+        } else {
+            self.block_len
+        }
+    }
+
+    /// An empty buffer with room for a block: a spare if there is one.
+    fn spare<T>(&self, pick: impl FnOnce(&mut Spares) -> Option<Vec<T>>, room: usize) -> Vec<T> {
+        let spare = self.spares.lock().ok().and_then(|mut s| pick(&mut s));
+        spare.unwrap_or_else(|| Vec::with_capacity(room))
+    }
+
+    /// Keeps a block's buffers for the next blocks (full-size ones, up to [`SPARES`]).
+    fn give_back(&self, mut rows: Vec<f64>, mut samples: Vec<Sample>) {
+        let keep_rows = rows.capacity() >= self.room(true);
+        let keep_samples = samples.capacity() >= self.room(false);
+        if !(keep_rows || keep_samples) {
+            return;
+        }
+        if let Ok(mut s) = self.spares.lock() {
+            if keep_rows && s.rows.len() < SPARES {
+                rows.clear();
+                s.rows.push(rows);
+            }
+            if keep_samples && s.samples.len() < SPARES {
+                samples.clear();
+                s.samples.push(samples);
+            }
+        }
+    }
+}
+
+/// Builds batches of a fixed signal list.
+#[derive(Debug, Clone)]
+pub struct RowBuffer {
+    columns: Arc<Columns>,
+    /// Values per row: the time and the signals.
+    width: usize,
     capacity: usize,
+    /// Samples buffered now, of either kind (asked at every sample, so counted, not divided).
+    len: usize,
     seq: u64,
     /// Row-major: time, then the signals, per sample pushed as values.
     rows: Vec<f64>,
@@ -146,13 +221,11 @@ pub struct RowBuffer {
     samples: Vec<Sample>,
 }
 
-/// Rows taken out of a [`RowBuffer`], not yet in columns.
-#[derive(Debug, Clone, PartialEq)]
+/// Rows taken out of a [`RowBuffer`], not yet in columns. Its buffers go back to the stream's
+/// spares when it is dropped.
+#[derive(Debug, Clone)]
 pub struct RowBlock {
-    run: String,
-    unit: String,
-    signals: Vec<Signal>,
-    readers: Vec<SignalReader>,
+    columns: Arc<Columns>,
     seq: u64,
     rows: Vec<f64>,
     samples: Vec<Sample>,
@@ -161,7 +234,7 @@ pub struct RowBlock {
 impl RowBlock {
     /// Number of samples.
     pub fn len(&self) -> usize {
-        self.rows.len() / (self.signals.len() + 1) + self.samples.len()
+        self.rows.len() / (self.columns.signals.len() + 1) + self.samples.len()
     }
 
     /// Whether the block holds no sample.
@@ -172,7 +245,7 @@ impl RowBlock {
     /// The samples in columns, as the format sends them: rows first, then the run-loop
     /// samples, each signal read out of them here.
     pub fn into_batch(self) -> StateBatch {
-        let width = self.signals.len() + 1;
+        let width = self.columns.signals.len() + 1;
         let n_rows = self.rows.len() / width;
         let n = n_rows + self.samples.len();
         let mut time = Vec::with_capacity(n);
@@ -186,17 +259,25 @@ impl RowBlock {
         // A column at a time: one getter over every sample.
         let observed: Vec<Observed> = self.samples.iter().map(Observed::of_sample).collect();
         time.extend(self.samples.iter().map(|s| s.time));
-        for (column, reader) in values.iter_mut().zip(&self.readers) {
+        for (column, reader) in values.iter_mut().zip(&self.columns.readers) {
             column.extend(observed.iter().map(|o| reader.read(o)));
         }
         StateBatch {
             time,
             values,
-            run: self.run,
-            unit: self.unit,
+            run: self.columns.run.clone(),
+            unit: self.columns.unit.clone(),
             seq: self.seq,
-            signals: self.signals,
+            signals: self.columns.signals.clone(),
         }
+    }
+}
+
+impl Drop for RowBlock {
+    fn drop(&mut self) {
+        let rows = std::mem::take(&mut self.rows);
+        let samples = std::mem::take(&mut self.samples);
+        self.columns.give_back(rows, samples);
     }
 }
 
@@ -212,11 +293,17 @@ impl RowBuffer {
             .collect();
         let width = signals.len() + 1;
         Self {
-            run: run.to_string(),
-            unit: unit.to_string(),
-            signals,
-            readers,
+            columns: Arc::new(Columns {
+                run: run.to_string(),
+                unit: unit.to_string(),
+                signals,
+                readers,
+                block_len: capacity,
+                spares: Mutex::default(),
+            }),
+            width,
             capacity,
+            len: 0,
             seq: 0,
             rows: Vec::with_capacity(capacity * width),
             samples: Vec::new(),
@@ -225,24 +312,22 @@ impl RowBuffer {
 
     /// The signals, in column order.
     pub fn signals(&self) -> &[Signal] {
-        &self.signals
+        &self.columns.signals
     }
 
     /// Samples buffered now.
+    #[inline]
     pub fn len(&self) -> usize {
-        // Asked at every sample (`is_full`): no division while only run-loop samples are held.
-        if self.rows.is_empty() {
-            return self.samples.len();
-        }
-        self.rows.len() / (self.signals.len() + 1) + self.samples.len()
+        self.len
     }
 
     /// Whether nothing is buffered.
     pub fn is_empty(&self) -> bool {
-        self.rows.is_empty() && self.samples.is_empty()
+        self.len == 0
     }
 
     /// Whether the buffer holds a full batch.
+    #[inline]
     pub fn is_full(&self) -> bool {
         self.len() >= self.capacity
     }
@@ -250,23 +335,39 @@ impl RowBuffer {
     /// Adds one sample: `values` in signal order (missing values become NaN, extra ones are
     /// ignored).
     pub fn push(&mut self, time: f64, values: &[f64]) {
-        self.rows_from_samples();
+        self.len += 1;
+        if !self.samples.is_empty() {
+            self.rows_from_samples();
+        }
         self.rows.push(time);
-        let n = self.signals.len();
+        let n = self.width - 1;
         self.rows
             .extend((0..n).map(|i| values.get(i).copied().unwrap_or(f64::NAN)));
     }
 
     /// Adds a run-loop sample (a copy: its signals are read when the block becomes a batch);
     /// signals a sample does not carry get NaN.
+    #[inline]
     pub fn push_sample(&mut self, s: &Sample) {
+        // The simulation thread's step: one copy into room that is already there.
+        self.len += 1;
+        if self.rows.is_empty() && self.samples.len() < self.samples.capacity() {
+            self.samples.push(*s);
+        } else {
+            self.push_sample_first_or_after_rows(s);
+        }
+    }
+
+    /// [`RowBuffer::push_sample`] into a buffer with no room reserved yet, or after rows of
+    /// values (a stream that mixes both: a row too, to keep the order).
+    #[cold]
+    fn push_sample_first_or_after_rows(&mut self, s: &Sample) {
         if self.rows.is_empty() {
             if self.samples.capacity() == 0 {
                 self.samples.reserve_exact(self.capacity);
             }
             self.samples.push(*s);
         } else {
-            // After rows of values (a stream that mixes both): a row too, to keep the order.
             self.push_row_of(s);
         }
     }
@@ -281,7 +382,7 @@ impl RowBuffer {
     /// A run-loop sample as a row: time, then each signal read out of it.
     fn push_row_of(&mut self, s: &Sample) {
         self.rows.push(s.time);
-        self.rows.extend(sample_values(s, &self.readers));
+        self.rows.extend(sample_values(s, &self.columns.readers));
     }
 
     /// The buffered rows (`None` if empty); the buffer starts over.
@@ -290,29 +391,22 @@ impl RowBuffer {
             return None;
         }
         // The next block's buffer of the kind this one used, made here rather than at a push.
+        let c = &self.columns;
         let (rows, samples) = if self.samples.is_empty() {
-            let cap = self.capacity * (self.signals.len() + 1);
-            (
-                std::mem::replace(&mut self.rows, Vec::with_capacity(cap)),
-                Vec::new(),
-            )
+            let next = c.spare(|s| s.rows.pop(), c.room(true));
+            (std::mem::replace(&mut self.rows, next), Vec::new())
         } else {
-            let cap = self.capacity;
-            (
-                Vec::new(),
-                std::mem::replace(&mut self.samples, Vec::with_capacity(cap)),
-            )
+            let next = c.spare(|s| s.samples.pop(), c.room(false));
+            (Vec::new(), std::mem::replace(&mut self.samples, next))
         };
         let block = RowBlock {
-            run: self.run.clone(),
-            unit: self.unit.clone(),
-            signals: self.signals.clone(),
-            readers: self.readers.clone(),
+            columns: Arc::clone(&self.columns),
             seq: self.seq,
             rows,
             samples,
         };
         self.seq += 1;
+        self.len = 0;
         Some(block)
     }
 
@@ -342,6 +436,43 @@ mod tests {
         assert!(r.is_empty() && r.take().is_none());
         r.push(1.0, &[0.0, 0.0]);
         assert_eq!(r.take().map(|b| b.seq), Some(1));
+    }
+
+    /// A block's buffer, once the block is dropped, takes the next-but-one block's samples: the
+    /// simulation thread writes into memory it has had before.
+    #[test]
+    fn dropped_blocks_lend_their_buffers_to_later_blocks() {
+        let sample = Sample {
+            time: 0.0,
+            outputs: Default::default(),
+            input: Default::default(),
+            at_rest: false,
+            fallen: false,
+        };
+        let mut r = RowBuffer::new("r", "u", vec![Signal::new("com.x", "m")], 3);
+        let mut block = || {
+            (0..3).for_each(|_| r.push_sample(&sample));
+            r.take_block().expect("a block")
+        };
+        let first = block();
+        let first_buffer = first.samples.as_ptr();
+        assert_eq!(first.len(), 3);
+        drop(first);
+        let second = block();
+        assert_ne!(second.samples.as_ptr(), first_buffer);
+        let third = block();
+        assert_eq!(third.samples.as_ptr(), first_buffer);
+        assert_eq!(third.into_batch().time, [0.0; 3]);
+        drop(second);
+        // Rows of values likewise.
+        r.push(1.0, &[2.0]);
+        let rows = r.take_block().expect("a block of rows");
+        assert_eq!(
+            r.columns.spares.lock().map(|s| s.samples.len()).ok(),
+            Some(2)
+        );
+        drop(rows);
+        assert_eq!(r.columns.spares.lock().map(|s| s.rows.len()).ok(), Some(1));
     }
 
     /// Run-loop samples are kept as they are and read out when the block becomes a batch; a

@@ -76,24 +76,67 @@ pub fn model_signals(kind: ModelKind) -> Vec<Signal> {
 /// Finds the events implied by successive samples.
 #[derive(Debug, Clone, Default)]
 pub struct EventDetector {
-    last: Option<(bool, bool, bool)>,
+    /// The last sample's [`PUSHED`], [`AT_REST`] and [`FALLEN`] bits (none before the first).
+    last: u8,
 }
+
+const PUSHED: u8 = 1;
+const AT_REST: u8 = 2;
+const FALLEN: u8 = 4;
 
 impl EventDetector {
     /// Events at this sample: push start/end on the push force leaving/reaching zero, recovered
     /// when the criterion starts to hold, fallen when the run falls.
-    pub fn detect(&mut self, s: &Sample) -> impl Iterator<Item = EventKind> {
-        let now = (s.input.push != 0.0, s.at_rest, s.fallen);
-        let (push, rest, fallen) = self.last.unwrap_or((false, false, false));
-        self.last = Some(now);
-        [
-            (now.0 && !push, EventKind::PushStart),
-            (!now.0 && push, EventKind::PushEnd),
-            (now.1 && !rest, EventKind::Recovered),
-            (now.2 && !fallen, EventKind::Fallen),
-        ]
-        .into_iter()
-        .filter_map(|(hit, kind)| hit.then_some(kind))
+    #[inline]
+    pub fn detect(&mut self, s: &Sample) -> SampleEvents {
+        // Bits, not a list, and the edges only worked out when a flag changed: this runs on
+        // the simulation thread at every sample.
+        let now =
+            u8::from(s.input.push != 0.0) | u8::from(s.at_rest) << 1 | u8::from(s.fallen) << 2;
+        if now == self.last {
+            return SampleEvents(0);
+        }
+        self.changed(now)
+    }
+
+    #[cold]
+    fn changed(&mut self, now: u8) -> SampleEvents {
+        let (rose, fell) = (now & !self.last, self.last & !now);
+        self.last = now;
+        SampleEvents(rose & PUSHED | (fell & PUSHED) << 1 | (rose & (AT_REST | FALLEN)) << 1)
+    }
+}
+
+/// The events of one sample, in the order they are reported: push start, push end, recovered,
+/// fallen (bit `i` of the set is `SampleEvents::ORDER[i]`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SampleEvents(u8);
+
+impl SampleEvents {
+    const ORDER: [EventKind; 4] = [
+        EventKind::PushStart,
+        EventKind::PushEnd,
+        EventKind::Recovered,
+        EventKind::Fallen,
+    ];
+
+    /// Whether the sample implies no event.
+    #[inline]
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+}
+
+impl Iterator for SampleEvents {
+    type Item = EventKind;
+
+    fn next(&mut self) -> Option<EventKind> {
+        if self.0 == 0 {
+            return None;
+        }
+        let first = self.0.trailing_zeros() as usize;
+        self.0 &= self.0 - 1;
+        Some(Self::ORDER[first])
     }
 }
 
@@ -264,5 +307,22 @@ mod tests {
             vec![EventKind::PushEnd, EventKind::Recovered]
         );
         assert_eq!(d.detect(&s).count(), 0);
+        // Several at once come in the order push start, push end, recovered, fallen.
+        let mut first = EventDetector::default();
+        s.input.push = f64::NAN;
+        s.fallen = true;
+        assert_eq!(
+            first.detect(&s).collect::<Vec<_>>(),
+            vec![
+                EventKind::PushStart,
+                EventKind::Recovered,
+                EventKind::Fallen
+            ]
+        );
+        s.input.push = 0.0;
+        assert_eq!(
+            first.detect(&s).collect::<Vec<_>>(),
+            vec![EventKind::PushEnd]
+        );
     }
 }
