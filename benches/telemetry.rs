@@ -23,11 +23,12 @@ use ipm::run::{Control, Observer, Sample, Simulator};
 use ipm::strategy::StrategySet;
 use ipm::telemetry::mcap_sink::McapSink;
 use ipm::telemetry::recorder::RecorderConfig;
+use ipm::telemetry::rows::{Destination, RowBlock, UnitStream};
 use ipm::telemetry::sink::{Sink, Sinks};
-use ipm::telemetry::StateBatch;
 use ipm::telemetry::{
     model_signals, Publisher, PublisherConfig, Recorder, Role, TelemetrySession, ZenohOptions,
 };
+use ipm::telemetry::{Event, StateBatch};
 use ipm_viewer::RrdSink;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
@@ -192,7 +193,10 @@ fn sink_only(n: u64, which: &str, pendulum: bool) -> f64 {
 
 /// The calling thread's CPU time so far in ns, from Linux's `/proc/thread-self/schedstat`
 /// (its first field), so that time the thread spends preempted is not counted; 0 elsewhere.
+/// The kernel brings the field up to date only at a tick (4 ms here) or a switch: yielding
+/// first makes it exact.
 fn thread_cpu_ns() -> u64 {
+    std::thread::yield_now();
     std::fs::read_to_string("/proc/thread-self/schedstat")
         .ok()
         .and_then(|s| s.split_whitespace().next()?.parse().ok())
@@ -354,49 +358,39 @@ impl Observer for Discard {
     }
 }
 
-/// The publisher's buffering alone, full blocks dropped: with `columns`, also made into the
-/// format's columns on this thread (the publisher's sender thread does that part).
+/// The publisher's own work on the simulation thread (its stream: the events a sample implies,
+/// the row copy, the blocks), the blocks dropped here instead of queued: with `columns`, also
+/// made into the format's columns on this thread (the publisher's sender thread does that).
 struct BufferOnly {
-    rows: ipm::telemetry::rows::RowBuffer,
+    stream: UnitStream,
+    to: DropBlocks,
+}
+
+struct DropBlocks {
     columns: bool,
+}
+
+impl Destination for DropBlocks {
+    fn rows(&mut self, block: RowBlock) {
+        if self.columns {
+            drop(std::hint::black_box(block.into_batch()));
+        } else {
+            drop(std::hint::black_box(block));
+        }
+    }
+    fn event(&mut self, event: Event) {
+        drop(std::hint::black_box(event));
+    }
 }
 
 impl Observer for BufferOnly {
     fn on_sample(&mut self, s: &Sample) {
-        self.rows.push_sample(s);
-        if self.rows.is_full() {
-            if self.columns {
-                drop(std::hint::black_box(self.rows.take()));
-            } else {
-                drop(std::hint::black_box(self.rows.take_block()));
-            }
-        }
+        self.stream.sample(s, &mut self.to);
     }
 }
 
 fn slowdown(steps: u64, paced_steps: u64) {
     let signals = model_signals(ModelKind::Elippfm);
-    for (columns, what) in [
-        (
-            false,
-            "handed over in blocks, as the publisher's simulation thread does",
-        ),
-        (true, "also made into columns on the same thread"),
-    ] {
-        let mut buffer = BufferOnly {
-            rows: ipm::telemetry::rows::RowBuffer::new("b", "u", signals.clone(), 1000),
-            columns,
-        };
-        let (base, with) = alternate(steps, &mut Discard, &mut buffer, false);
-        let (base, with) = (base.busy, with.busy);
-        println!(
-            "same simulation CPU-bound, samples only buffered (no network), {what}: {:.0} ns/step without, {:.0} with: +{:.0} ns/step = {:.1} %",
-            base * 1e9,
-            with * 1e9,
-            (with - base) * 1e9,
-            (with / base - 1.0) * 100.0,
-        );
-    }
     // The simulation thread's own CPU time (what the publisher's design keeps it to) next to
     // the busy wall time (which also counts the time it is preempted by the other threads).
     let cpu = |base: PerStep, with: PerStep| {
@@ -410,14 +404,34 @@ fn slowdown(steps: u64, paced_steps: u64) {
             with.preempted * 1e3,
         )
     };
+    for (columns, what) in [
+        (
+            false,
+            "handed over in blocks, as the publisher's simulation thread does",
+        ),
+        (true, "also made into columns on the same thread"),
+    ] {
+        let mut buffer = BufferOnly {
+            stream: UnitStream::new("b", "u", signals.clone(), 1000),
+            to: DropBlocks { columns },
+        };
+        let (base, with) = alternate(steps, &mut Discard, &mut buffer, false);
+        println!(
+            "same simulation CPU-bound, samples only buffered (no network), {what}: {:.0} ns/step without, {:.0} with: +{:.0} ns/step = {:.1} %; {}",
+            base.busy * 1e9,
+            with.busy * 1e9,
+            (with.busy - base.busy) * 1e9,
+            (with.busy / base.busy - 1.0) * 100.0,
+            cpu(base, with),
+        );
+    }
     let (base, with, dropped, recorded) = with_publisher(paced_steps, true, true);
     println!(
-        "1 kHz simulation in real time (ELIPPFM, {paced_steps} steps of 1 ms) with the recorder writing MCAP + RRD in this process: busy {:.0} ns/step without, {:.0} ns/step with the publisher: +{:.0} ns = {:.4} % of the 1 ms step; {}; recorded {recorded} of {paced_steps} samples, dropped {dropped}",
+        "1 kHz simulation in real time (ELIPPFM, {paced_steps} steps of 1 ms) with the recorder writing MCAP + RRD in this process: busy {:.0} ns/step without, {:.0} ns/step with the publisher: +{:.0} ns = {:.4} % of the 1 ms step; recorded {recorded} of {paced_steps} samples, dropped {dropped}",
         base.busy * 1e9,
         with.busy * 1e9,
         (with.busy - base.busy) * 1e9,
         (with.busy - base.busy) / 1e-3 * 100.0,
-        cpu(base, with),
     );
     let (base, with, dropped, _) = with_publisher(steps, false, false);
     println!(
