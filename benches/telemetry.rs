@@ -389,17 +389,26 @@ impl Observer for BufferOnly {
     }
 }
 
+/// Two times per step, in s, as the lines print them: `220 ns/step without, 240 with: +20
+/// ns/step = 9.1 %`.
+fn versus(without: f64, with: f64) -> String {
+    format!(
+        "{:.0} ns/step without, {:.0} with: +{:.0} ns/step = {:.1} %",
+        without * 1e9,
+        with * 1e9,
+        (with - without) * 1e9,
+        (with / without - 1.0) * 100.0,
+    )
+}
+
 fn slowdown(steps: u64, paced_steps: u64) {
     let signals = model_signals(ModelKind::Elippfm);
     // The simulation thread's own CPU time (what the publisher's design keeps it to) next to
     // the busy wall time (which also counts the time it is preempted by the other threads).
     let cpu = |base: PerStep, with: PerStep| {
         format!(
-            "the simulation thread's own CPU time {:.0} ns/step without, {:.0} with: +{:.0} ns/step = {:.1} % (preempted {:.2} and {:.2} times per 1000 steps)",
-            base.cpu * 1e9,
-            with.cpu * 1e9,
-            (with.cpu - base.cpu) * 1e9,
-            (with.cpu / base.cpu - 1.0) * 100.0,
+            "the simulation thread's own CPU time {} (preempted {:.2} and {:.2} times per 1000 steps)",
+            versus(base.cpu, with.cpu),
             base.preempted * 1e3,
             with.preempted * 1e3,
         )
@@ -417,11 +426,8 @@ fn slowdown(steps: u64, paced_steps: u64) {
         };
         let (base, with) = alternate(steps, &mut Discard, &mut buffer, false);
         println!(
-            "same simulation CPU-bound, samples only buffered (no network), {what}: {:.0} ns/step without, {:.0} with: +{:.0} ns/step = {:.1} %; {}",
-            base.busy * 1e9,
-            with.busy * 1e9,
-            (with.busy - base.busy) * 1e9,
-            (with.busy / base.busy - 1.0) * 100.0,
+            "same simulation CPU-bound, samples only buffered (no network), {what}: {}; {}",
+            versus(base.busy, with.busy),
             cpu(base, with),
         );
     }
@@ -435,19 +441,14 @@ fn slowdown(steps: u64, paced_steps: u64) {
     );
     let (base, with, dropped, _) = with_publisher(steps, false, false);
     println!(
-        "same simulation CPU-bound, the subscriber only counting: {:.0} ns/step without, {:.0} ns/step with the publisher: +{:.0} ns/step = {:.1} %; {}; dropped {dropped}",
-        base.busy * 1e9,
-        with.busy * 1e9,
-        (with.busy - base.busy) * 1e9,
-        (with.busy / base.busy - 1.0) * 100.0,
+        "same simulation CPU-bound, the subscriber only counting: {}; {}; dropped {dropped}",
+        versus(base.busy, with.busy),
         cpu(base, with),
     );
     let (base, with, dropped, recorded) = with_publisher(steps, false, true);
     println!(
-        "same simulation CPU-bound, the recorder writing MCAP + RRD on the same 2 cores: {:.0} ns/step without, {:.0} ns/step with: +{:.1} %; {}; recorded {recorded}, dropped {dropped} (the publisher drops rather than slow the simulation when the recorder falls behind)",
-        base.busy * 1e9,
-        with.busy * 1e9,
-        (with.busy / base.busy - 1.0) * 100.0,
+        "same simulation CPU-bound, the recorder writing MCAP + RRD on the same 2 cores: {}; {}; recorded {recorded}, dropped {dropped} (the publisher drops rather than slow the simulation when the recorder falls behind)",
+        versus(base.busy, with.busy),
         cpu(base, with),
     );
 }
