@@ -166,8 +166,10 @@ struct Spares {
     samples: Vec<Vec<Sample>>,
 }
 
-/// Spare buffers kept per stream and kind: one being read, one queued, a few to spare.
-const SPARES: usize = 4;
+/// Spare buffers kept per stream and kind. At real-time rates one block fills while the one
+/// before is read, so one spare is in use at a time; more would only hold memory (a full
+/// block is 120 kB), and when the sender falls behind every block is queued anyway.
+const SPARES: usize = 2;
 
 impl Columns {
     /// Samples per block, times the values per row for rows.
