@@ -211,8 +211,10 @@ impl Columns {
 #[derive(Debug, Clone)]
 pub struct RowBuffer {
     columns: Arc<Columns>,
-    /// Values per row: the time and the signals.
+    /// Values per row: the time and the signals (held here as well as in `columns`, since a
+    /// sample reads it).
     width: usize,
+    /// Samples per block, `columns.block_len` (likewise).
     capacity: usize,
     /// Samples buffered now, of either kind (asked at every sample, so counted, not divided).
     len: usize,
@@ -294,20 +296,21 @@ impl RowBuffer {
             .map(|s| SignalReader::named(&s.name))
             .collect();
         let width = signals.len() + 1;
+        let columns = Columns {
+            run: run.to_string(),
+            unit: unit.to_string(),
+            signals,
+            readers,
+            block_len: capacity,
+            spares: Mutex::default(),
+        };
         Self {
-            columns: Arc::new(Columns {
-                run: run.to_string(),
-                unit: unit.to_string(),
-                signals,
-                readers,
-                block_len: capacity,
-                spares: Mutex::default(),
-            }),
+            rows: Vec::with_capacity(columns.room(true)),
+            columns: Arc::new(columns),
             width,
             capacity,
             len: 0,
             seq: 0,
-            rows: Vec::with_capacity(capacity * width),
             samples: Vec::new(),
         }
     }
