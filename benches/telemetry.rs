@@ -299,7 +299,6 @@ fn recorder(dir: &std::path::Path, files: bool) -> (String, Arc<AtomicBool>, Rec
     (ep, stop, std::thread::spawn(move || rec.run(&s2, None)))
 }
 
-/// Per step without and with a publisher; (without, with, dropped, recorded).
 /// [`sim_loop`] with `a` and with `b` in turn, `ROUNDS` times `steps / ROUNDS` steps each, so
 /// that the machine's drift (large on this shared 2-core machine) hits both alike; the medians.
 fn alternate(
@@ -330,6 +329,7 @@ fn alternate(
     (median(&ra), median(&rb))
 }
 
+/// Per step without and with a publisher; (without, with, dropped, recorded).
 fn with_publisher(steps: u64, pace: bool, files: bool) -> (PerStep, PerStep, u64, u64) {
     let dir = tempfile::tempdir().expect("tempdir");
     let (ep, stop, h) = recorder(dir.path(), files);

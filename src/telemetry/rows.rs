@@ -7,7 +7,7 @@
 //! values to one flat buffer. Reading each signal out of the samples and turning rows into the
 //! format's columns happen on the thread that sends or writes them ([`RowBlock::into_batch`]).
 
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use serde_json::Value;
 
@@ -152,18 +152,24 @@ struct Columns {
     signals: Vec<Signal>,
     /// How each signal is read from a run-loop sample.
     readers: Vec<SignalReader>,
-    /// Samples per full block.
-    block_len: usize,
     spares: Mutex<Spares>,
+}
+
+impl Columns {
+    /// The spare buffers. They are a list of empty buffers, whole after any panic, so a
+    /// poisoned lock is taken as it is.
+    fn spares(&self) -> MutexGuard<'_, Spares> {
+        self.spares.lock().unwrap_or_else(PoisonError::into_inner)
+    }
 }
 
 /// Buffers of blocks that were read (or dropped), for the next blocks: the simulation thread
 /// then writes into memory it already has, where a new block would be a fresh allocation
 /// whose pages fault in (and a freed one may go back to the system).
-#[derive(Debug, Default)]
+#[derive(Debug)]
 struct Spares {
-    rows: Vec<Vec<f64>>,
-    samples: Vec<Vec<Sample>>,
+    rows: Pool<f64>,
+    samples: Pool<Sample>,
 }
 
 /// Spare buffers kept per stream and kind. At real-time rates one block fills while the one
@@ -171,38 +177,34 @@ struct Spares {
 /// block is 120 kB), and when the sender falls behind every block is queued anyway.
 const SPARES: usize = 2;
 
-impl Columns {
-    /// Samples per block, times the values per row for rows.
-    fn room(&self, rows: bool) -> usize {
-        if rows {
-            self.block_len * (self.signals.len() + 1)
-        } else {
-            self.block_len
+/// Empty buffers of one kind, each with room for a block.
+#[derive(Debug)]
+struct Pool<T> {
+    free: Vec<Vec<T>>,
+    /// Values per block.
+    room: usize,
+}
+
+impl<T> Pool<T> {
+    fn new(room: usize) -> Self {
+        Self {
+            free: Vec::new(),
+            room,
         }
     }
 
     /// An empty buffer with room for a block: a spare if there is one.
-    fn spare<T>(&self, pick: impl FnOnce(&mut Spares) -> Option<Vec<T>>, room: usize) -> Vec<T> {
-        let spare = self.spares.lock().ok().and_then(|mut s| pick(&mut s));
-        spare.unwrap_or_else(|| Vec::with_capacity(room))
+    fn take(&mut self) -> Vec<T> {
+        self.free
+            .pop()
+            .unwrap_or_else(|| Vec::with_capacity(self.room))
     }
 
-    /// Keeps a block's buffers for the next blocks (full-size ones, up to [`SPARES`]).
-    fn give_back(&self, mut rows: Vec<f64>, mut samples: Vec<Sample>) {
-        let keep_rows = rows.capacity() >= self.room(true);
-        let keep_samples = samples.capacity() >= self.room(false);
-        if !(keep_rows || keep_samples) {
-            return;
-        }
-        if let Ok(mut s) = self.spares.lock() {
-            if keep_rows && s.rows.len() < SPARES {
-                rows.clear();
-                s.rows.push(rows);
-            }
-            if keep_samples && s.samples.len() < SPARES {
-                samples.clear();
-                s.samples.push(samples);
-            }
+    /// Keeps `v` for a later block if it is full-size and fewer than [`SPARES`] are kept.
+    fn give(&mut self, mut v: Vec<T>) {
+        if v.capacity() >= self.room && self.free.len() < SPARES {
+            v.clear();
+            self.free.push(v);
         }
     }
 }
@@ -211,10 +213,11 @@ impl Columns {
 #[derive(Debug, Clone)]
 pub struct RowBuffer {
     columns: Arc<Columns>,
-    /// Values per row: the time and the signals (held here as well as in `columns`, since a
-    /// sample reads it).
+    /// Values per row: the time and the signals (`columns.signals.len() + 1`, held here for
+    /// the pushes).
     width: usize,
-    /// Samples per block, `columns.block_len` (likewise).
+    /// Samples per block (the spare buffers in `columns` are made with room for it; held here
+    /// for the check at every sample).
     capacity: usize,
     /// Samples buffered now, of either kind (asked at every sample, so counted, not divided).
     len: usize,
@@ -279,9 +282,9 @@ impl RowBlock {
 
 impl Drop for RowBlock {
     fn drop(&mut self) {
-        let rows = std::mem::take(&mut self.rows);
-        let samples = std::mem::take(&mut self.samples);
-        self.columns.give_back(rows, samples);
+        let mut spares = self.columns.spares();
+        spares.rows.give(std::mem::take(&mut self.rows));
+        spares.samples.give(std::mem::take(&mut self.samples));
     }
 }
 
@@ -296,17 +299,21 @@ impl RowBuffer {
             .map(|s| SignalReader::named(&s.name))
             .collect();
         let width = signals.len() + 1;
-        let columns = Columns {
-            run: run.to_string(),
-            unit: unit.to_string(),
-            signals,
-            readers,
-            block_len: capacity,
-            spares: Mutex::default(),
+        let mut rows = Pool::new(capacity * width);
+        let first = rows.take();
+        let spares = Spares {
+            rows,
+            samples: Pool::new(capacity),
         };
         Self {
-            rows: Vec::with_capacity(columns.room(true)),
-            columns: Arc::new(columns),
+            rows: first,
+            columns: Arc::new(Columns {
+                run: run.to_string(),
+                unit: unit.to_string(),
+                signals,
+                readers,
+                spares: Mutex::new(spares),
+            }),
             width,
             capacity,
             len: 0,
@@ -396,12 +403,11 @@ impl RowBuffer {
             return None;
         }
         // The next block's buffer of the kind this one used, made here rather than at a push.
-        let c = &self.columns;
         let (rows, samples) = if self.samples.is_empty() {
-            let next = c.spare(|s| s.rows.pop(), c.room(true));
+            let next = self.columns.spares().rows.take();
             (std::mem::replace(&mut self.rows, next), Vec::new())
         } else {
-            let next = c.spare(|s| s.samples.pop(), c.room(false));
+            let next = self.columns.spares().samples.take();
             (Vec::new(), std::mem::replace(&mut self.samples, next))
         };
         let block = RowBlock {
@@ -414,16 +420,16 @@ impl RowBuffer {
         self.len = 0;
         Some(block)
     }
-
-    /// The buffered samples as a batch (`None` if empty); the buffer starts over.
-    pub fn take(&mut self) -> Option<StateBatch> {
-        self.take_block().map(RowBlock::into_batch)
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The buffered samples as a batch, as a sender makes it.
+    fn batch(r: &mut RowBuffer) -> Option<StateBatch> {
+        r.take_block().map(RowBlock::into_batch)
+    }
 
     #[test]
     fn rows_become_columns_in_signal_order() {
@@ -433,14 +439,14 @@ mod tests {
         assert!(!r.is_full());
         r.push(0.5, &[3.0]);
         assert!(r.is_full());
-        let b = r.take().expect("a batch");
+        let b = batch(&mut r).expect("a batch");
         assert_eq!(b.time, [0.0, 0.5]);
         assert_eq!(b.values[0], [1.0, 3.0]);
         assert_eq!(b.values[1][0], 2.0);
         assert!(b.values[1][1].is_nan());
-        assert!(r.is_empty() && r.take().is_none());
+        assert!(r.is_empty() && batch(&mut r).is_none());
         r.push(1.0, &[0.0, 0.0]);
-        assert_eq!(r.take().map(|b| b.seq), Some(1));
+        assert_eq!(batch(&mut r).map(|b| b.seq), Some(1));
     }
 
     /// A block's buffer, once the block is dropped, takes the next-but-one block's samples: the
@@ -472,12 +478,9 @@ mod tests {
         // Rows of values likewise.
         r.push(1.0, &[2.0]);
         let rows = r.take_block().expect("a block of rows");
-        assert_eq!(
-            r.columns.spares.lock().map(|s| s.samples.len()).ok(),
-            Some(2)
-        );
+        assert_eq!(Some(r.columns.spares().samples.free.len()), Some(2));
         drop(rows);
-        assert_eq!(r.columns.spares.lock().map(|s| s.rows.len()).ok(), Some(1));
+        assert_eq!(Some(r.columns.spares().rows.free.len()), Some(1));
     }
 
     /// Run-loop samples are kept as they are and read out when the block becomes a batch; a
@@ -503,12 +506,12 @@ mod tests {
         r.push(1.0, &[7.0, 8.0]);
         r.push_sample(&sample(1.5));
         assert_eq!(r.len(), 4);
-        let b = r.take().expect("a batch");
+        let b = batch(&mut r).expect("a batch");
         assert_eq!(b.time, [0.0, 0.5, 1.0, 1.5]);
         assert_eq!(b.values[0], [0.0, 5.0, 7.0, 15.0]);
         assert_eq!(b.values[1], [0.0, -0.5, 8.0, -1.5]);
         r.push_sample(&sample(2.0));
-        let b = r.take().expect("a second batch");
+        let b = batch(&mut r).expect("a second batch");
         assert_eq!(
             (b.seq, b.time.as_slice(), b.values[0].as_slice()),
             (1, &[2.0][..], &[20.0][..])
