@@ -250,7 +250,7 @@ fn sim_loop(steps: u64, obs: &mut dyn Observer, pace: bool) -> PerStep {
             push,
             ..Input::default()
         });
-        obs.on_sample(&sim.sample());
+        obs.on_sample_of(&sim);
         sim.advance(p.dt);
         if pace {
             busy += t0.elapsed();
@@ -338,7 +338,7 @@ fn with_publisher(steps: u64, pace: bool, files: bool) -> (PerStep, PerStep, u64
     pc.wait_for_subscriber = Duration::from_secs(10);
     let signals = model_signals(ModelKind::Elippfm);
     let mut p = Publisher::open(pc, signals, serde_json::json!({})).expect("publisher");
-    let (base, with) = alternate(steps, &mut Discard, &mut p, pace);
+    let (base, with) = alternate(steps, &mut Discard(Sample::EMPTY), &mut p, pace);
     let stats = p.close();
     std::thread::sleep(Duration::from_millis(500));
     stop.store(true, Ordering::SeqCst);
@@ -350,17 +350,23 @@ fn with_publisher(steps: u64, pace: bool, files: bool) -> (PerStep, PerStep, u64
 }
 
 /// The baseline: looks at every sample (so the outputs are computed) and does nothing.
-struct Discard;
+/// The sample is made where it stays, as the publisher makes it in its block.
+struct Discard(Sample);
 
 impl Observer for Discard {
     fn on_sample(&mut self, s: &Sample) {
         std::hint::black_box(s);
     }
+    fn on_sample_of(&mut self, sim: &Simulator) {
+        sim.sample_into(&mut self.0);
+        std::hint::black_box(&self.0);
+    }
 }
 
 /// The publisher's own work on the simulation thread (its stream: the events a sample implies,
-/// the row copy, the blocks), the blocks dropped here instead of queued: with `columns`, also
-/// made into the format's columns on this thread (the publisher's sender thread does that).
+/// the sample made in its block, the blocks), the blocks dropped here instead of queued: with
+/// `columns`, also made into the format's columns on this thread (the publisher's sender thread
+/// does that).
 struct BufferOnly {
     stream: UnitStream,
     to: DropBlocks,
@@ -386,6 +392,9 @@ impl Destination for DropBlocks {
 impl Observer for BufferOnly {
     fn on_sample(&mut self, s: &Sample) {
         self.stream.sample(s, &mut self.to);
+    }
+    fn on_sample_of(&mut self, sim: &Simulator) {
+        self.stream.sample_of(sim, &mut self.to);
     }
 }
 
@@ -424,7 +433,7 @@ fn slowdown(steps: u64, paced_steps: u64) {
             stream: UnitStream::new("b", "u", signals.clone(), 1000),
             to: DropBlocks { columns },
         };
-        let (base, with) = alternate(steps, &mut Discard, &mut buffer, false);
+        let (base, with) = alternate(steps, &mut Discard(Sample::EMPTY), &mut buffer, false);
         println!(
             "same simulation CPU-bound, samples only buffered (no network), {what}: {}; {}",
             versus(base.busy, with.busy),

@@ -251,14 +251,22 @@ impl Simulator {
 
     /// The current sample: time, outputs, the input that applies now and the monitor's flags.
     pub fn sample(&self) -> Sample {
+        let mut s = Sample::EMPTY;
+        self.sample_into(&mut s);
+        s
+    }
+
+    /// [`Simulator::sample`], made in `out` (where an observer keeps it): written there as it
+    /// is made, not made elsewhere and copied.
+    #[inline]
+    pub fn sample_into(&self, out: &mut Sample) {
+        // Field by field: each value goes to `out` as it is made (the outputs by the model).
         let input = self.input_now();
-        Sample {
-            time: self.time(),
-            outputs: self.model.outputs(&self.state, &input),
-            input,
-            at_rest: self.monitor.at_rest,
-            fallen: self.monitor.fallen(),
-        }
+        out.time = self.time();
+        out.outputs = self.model.outputs(&self.state, &input);
+        out.input = input;
+        out.at_rest = self.monitor.at_rest;
+        out.fallen = self.monitor.fallen();
     }
 
     /// Runs the code `make` builds from this simulator on its concrete model
@@ -645,11 +653,44 @@ pub struct Sample {
     pub fallen: bool,
 }
 
+impl Sample {
+    /// All zero: the room a sample is then made in ([`Simulator::sample_into`]).
+    pub const EMPTY: Sample = Sample {
+        time: 0.0,
+        outputs: Outputs {
+            x: 0.0,
+            xd: 0.0,
+            z: 0.0,
+            zd: 0.0,
+            zmp: 0.0,
+            cp: 0.0,
+            cmp: 0.0,
+            theta_w: 0.0,
+            theta_w_dot: 0.0,
+        },
+        input: Input {
+            cop: 0.0,
+            tau_w: 0.0,
+            zdd: 0.0,
+            push: 0.0,
+        },
+        at_rest: false,
+        fallen: false,
+    };
+}
+
 /// Receives every sample of a run (CSV writers, telemetry publishers, test probes).
 pub trait Observer {
     /// Called once per internal step, starting at the initial state.
     fn on_sample(&mut self, sample: &Sample);
-    /// Whether [`Observer::on_sample`] should be called at all: a sample costs an evaluation of
+    /// Takes the current sample of `sim`, as [`Observer::on_sample`] does (the run loops call
+    /// this one). An observer that keeps samples overrides it to make the sample where it
+    /// keeps them ([`Simulator::sample_into`]): copying a sample only just written cost the
+    /// simulation thread about 10 ns of a 223 ns ELIPPFM step (BENCHMARKS.md, sixth round).
+    fn on_sample_of(&mut self, sim: &Simulator) {
+        self.on_sample(&sim.sample());
+    }
+    /// Whether samples should be taken at all: a sample costs an evaluation of
     /// the controller and the outputs, which a run nobody watches skips.
     fn wants_samples(&self) -> bool {
         true
@@ -695,7 +736,7 @@ pub fn run_case(
     let max_steps = (params.horizon / params.dt).ceil() as u64;
     if observer.wants_samples() {
         for _ in 0..=max_steps {
-            observer.on_sample(&sim.sample());
+            observer.on_sample_of(&sim);
             if !matches!(sim.monitor.outcome, Outcome::Running) {
                 break;
             }

@@ -20,7 +20,7 @@ use super::sink::{Sink, SinkOut};
 use super::TelemetryError;
 use crate::models::ModelKind;
 use crate::params::Params;
-use crate::run::{run_case, Observer, Sample};
+use crate::run::{run_case, Observer, Sample, Simulator};
 use crate::strategy::StrategySet;
 use crate::study::StudyResults;
 
@@ -61,6 +61,10 @@ impl<'a> DirectRecorder<'a> {
 impl Observer for DirectRecorder<'_> {
     fn on_sample(&mut self, s: &Sample) {
         self.stream.sample(s, &mut self.out);
+    }
+
+    fn on_sample_of(&mut self, sim: &Simulator) {
+        self.stream.sample_of(sim, &mut self.out);
     }
 }
 

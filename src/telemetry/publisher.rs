@@ -22,7 +22,7 @@ use super::keys::{check_chunk, key, StreamKind};
 use super::rows::{Destination, RowBlock, UnitStream};
 use super::session::{Role, TelemetrySession, ZenohOptions};
 use super::TelemetryError;
-use crate::run::{Observer, Sample};
+use crate::run::{Observer, Sample, Simulator};
 
 /// How a publisher batches and where it connects.
 #[derive(Debug, Clone, PartialEq)]
@@ -432,6 +432,12 @@ impl Observer for Publisher {
     /// up to it (Zenoh keeps one session's order at one priority).
     fn on_sample(&mut self, sample: &Sample) {
         self.stream.sample(sample, &mut self.queue);
+        self.after_sample();
+    }
+
+    /// As [`Observer::on_sample`], the sample written straight into the batch.
+    fn on_sample_of(&mut self, sim: &Simulator) {
+        self.stream.sample_of(sim, &mut self.queue);
         self.after_sample();
     }
 }

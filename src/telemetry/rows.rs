@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use serde_json::Value;
 
-use crate::run::Sample;
+use crate::run::{Sample, Simulator};
 use crate::unit::Observed;
 
 use super::format::{Event, EventKind, RunParams, Signal, StateBatch};
@@ -102,6 +102,33 @@ impl UnitStream {
         self.samples += 1;
         self.rows.push_sample(s);
         self.hand_over_if_full(to);
+    }
+
+    /// The current sample of `sim`, as [`UnitStream::sample`] takes it, written straight into
+    /// the buffer (the simulation thread's step: no copy of a sample only just written).
+    #[inline]
+    pub fn sample_of(&mut self, sim: &Simulator, to: &mut impl Destination) {
+        let Some(s) = self.rows.push_sample_of(sim) else {
+            self.sample(&sim.sample(), to);
+            return;
+        };
+        let events = self.detector.detect(s);
+        if !events.is_empty() {
+            self.events_before_last(events, to);
+        }
+        self.samples += 1;
+        self.hand_over_if_full(to);
+    }
+
+    /// The events of the sample just written in place, handed over before its row (which
+    /// comes out of the buffer meanwhile: the rows before it go first).
+    #[cold]
+    #[inline(never)]
+    fn events_before_last(&mut self, events: SampleEvents, to: &mut impl Destination) {
+        if let Some(last) = self.rows.pop_sample() {
+            self.events_at(last.time, events, to);
+            self.rows.push_sample(&last);
+        }
     }
 
     /// The events a sample implies; kept out of [`UnitStream::sample`], which the simulation
@@ -370,6 +397,28 @@ impl RowBuffer {
         }
     }
 
+    /// Adds the current sample of `sim`, made where it is kept, and returns it; `None` (nothing
+    /// added) when there is no room reserved or rows of values came first
+    /// ([`RowBuffer::push_sample`] then takes it).
+    #[inline]
+    pub fn push_sample_of(&mut self, sim: &Simulator) -> Option<&Sample> {
+        if !self.rows.is_empty() || self.samples.len() == self.samples.capacity() {
+            return None;
+        }
+        self.len += 1;
+        self.samples.push(Sample::EMPTY);
+        let slot = self.samples.last_mut()?;
+        sim.sample_into(slot);
+        Some(slot)
+    }
+
+    /// Takes the last run-loop sample back out (`None` if the last one is a row of values).
+    fn pop_sample(&mut self) -> Option<Sample> {
+        let last = self.samples.pop()?;
+        self.len -= 1;
+        Some(last)
+    }
+
     /// [`RowBuffer::push_sample`] into a buffer with no room reserved yet, or after rows of
     /// values (a stream that mixes both: a row too, to keep the order).
     #[cold]
@@ -453,13 +502,7 @@ mod tests {
     /// simulation thread writes into memory it has had before.
     #[test]
     fn dropped_blocks_lend_their_buffers_to_later_blocks() {
-        let sample = Sample {
-            time: 0.0,
-            outputs: Default::default(),
-            input: Default::default(),
-            at_rest: false,
-            fallen: false,
-        };
+        let sample = Sample::EMPTY;
         let mut r = RowBuffer::new("r", "u", vec![Signal::new("com.x", "m")], 3);
         let mut block = || {
             (0..3).for_each(|_| r.push_sample(&sample));
@@ -491,10 +534,7 @@ mod tests {
         let sample = |t: f64| {
             let mut s = Sample {
                 time: t,
-                outputs: Default::default(),
-                input: Default::default(),
-                at_rest: false,
-                fallen: false,
+                ..Sample::EMPTY
             };
             s.outputs.x = 10.0 * t;
             s.input.cop = -t;
@@ -516,5 +556,68 @@ mod tests {
             (b.seq, b.time.as_slice(), b.values[0].as_slice()),
             (1, &[2.0][..], &[20.0][..])
         );
+    }
+
+    /// What a stream hands over, in order (batches and events as their debug text: NaN
+    /// columns compare equal that way).
+    #[derive(Default)]
+    struct Handed(Vec<String>);
+
+    impl Destination for Handed {
+        fn rows(&mut self, block: RowBlock) {
+            self.0.push(format!("{:?}", block.into_batch()));
+        }
+        fn event(&mut self, event: Event) {
+            self.0.push(format!("{event:?}"));
+        }
+    }
+
+    /// A sample made in place ([`UnitStream::sample_of`]) is handed over as a copied one is:
+    /// the same batches, and each event before the row of its sample, also when the event
+    /// falls inside a block or the stream began with a row of values.
+    #[test]
+    fn samples_made_in_place_are_handed_over_as_copies_are() {
+        use crate::model::Input;
+        use crate::models::ModelKind;
+        use crate::params::Params;
+        use crate::run::Control;
+        use crate::strategy::StrategySet;
+
+        let kind = ModelKind::Lipm;
+        let p = Params::default();
+        let mut sim = Simulator::new(
+            kind,
+            p,
+            Control::Strategy(StrategySet::ANKLE),
+            0.0,
+            0.0,
+            0.0,
+        )
+        .expect("a simulator");
+        let signals = super::super::signals::model_signals(kind);
+        let (mut copied, mut in_place) = (Handed::default(), Handed::default());
+        let mut a = UnitStream::new("r", "u", signals.clone(), 7);
+        let mut b = UnitStream::new("r", "u", signals, 7);
+        a.push(-1.0, &[1.0], &mut copied);
+        b.push(-1.0, &[1.0], &mut in_place);
+        for i in 0..3000 {
+            let push = if (100..150).contains(&i) { 20.0 } else { 0.0 };
+            let _ = sim.set_external(Input {
+                push,
+                ..Input::default()
+            });
+            a.sample(&sim.sample(), &mut copied);
+            b.sample_of(&sim, &mut in_place);
+            sim.advance(p.dt);
+        }
+        a.flush(&mut copied);
+        b.flush(&mut in_place);
+        let events = |h: &Handed| h.0.iter().filter(|e| e.starts_with("Event")).count();
+        assert!(events(&copied) >= 3, "push start, push end, recovered");
+        assert_eq!(copied.0.len(), in_place.0.len());
+        for (x, y) in copied.0.iter().zip(&in_place.0) {
+            assert_eq!(x, y);
+        }
+        assert_eq!(a.samples(), b.samples());
     }
 }

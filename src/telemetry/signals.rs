@@ -290,13 +290,7 @@ mod tests {
     #[test]
     fn push_and_recovery_edges_become_events() {
         let mut d = EventDetector::default();
-        let mut s = Sample {
-            time: 0.0,
-            outputs: Outputs::default(),
-            input: Input::default(),
-            at_rest: false,
-            fallen: false,
-        };
+        let mut s = Sample::EMPTY;
         assert_eq!(d.detect(&s).count(), 0);
         s.input.push = 10.0;
         assert_eq!(d.detect(&s).collect::<Vec<_>>(), vec![EventKind::PushStart]);

@@ -14,6 +14,7 @@ import sys
 import pytest
 
 from fmu_support import REPO
+import telemetry_helpers as th
 from telemetry_helpers import ipm_binary
 
 MAPS = ["lipm ankle", "lippfm ankle+hip"]
@@ -82,3 +83,42 @@ def test_quick_run_succeeds_and_reports(quick):
     report = quick["report"]
     assert "ours / C" in report and "every point as ours" in report
     assert "**NO**" not in report
+
+
+# A two-run LIPM grid recorded to MCAP: what benches/mcap_size.py is smoke-run on.
+SIZE_GRID = ["study", "--models", "lipm", "--strategies", "ankle", "--x0-min", "0", "--x0-max", "0",
+             "--x0-step", "0.02", "--xdot0-min", "0.1", "--xdot0-max", "0.5", "--xdot0-step", "0.4",
+             "--quiet", "--record-runs", "grid", "--run", "size"]
+
+
+def test_mcap_size_splits_every_state_sample_of_a_recording(tmp_path):
+    """benches/mcap_size.py (BENCHMARKS.md's recording sizes) counts every state sample, its raw
+    doubles and its records as the MCAP reader sees them."""
+    mcap = tmp_path / "s.mcap"
+    th.run_ipm([*SIZE_GRID, "--out", tmp_path / "study", "--record-mcap", mcap])
+    out = tmp_path / "size.json"
+    p = subprocess.run([sys.executable, str(REPO / "benches" / "mcap_size.py"), str(mcap), "--levels=-3,1",
+                        "--json", str(out)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    r = json.loads(out.read_text())
+    samples = sum(len(v) for v in th.mcap_samples(mcap).values())
+    assert samples > 0 and r["samples"] == samples
+    # LIPM streams 11 signals; with the time, 12 doubles per sample.
+    assert r["raw_doubles"] == 96.0
+    # The state records: a 31-byte header and the protobuf message each; one index entry each.
+    state = [m for topic, m, _, _ in th.mcap_messages(mcap) if th.is_state_topic(topic)]
+    assert len(state) == samples
+    from mcap.reader import make_reader
+    with open(mcap, "rb") as f:
+        payload = sum(len(m.data) for _, c, m in make_reader(f).iter_messages() if th.is_state_topic(c.topic))
+    assert round(r["uncompressed"]["state"] * samples) == 31 * samples + payload
+    assert r["indexes"]["state"] * samples >= 16 * samples
+    assert set(r["levels"]) == {"-3", "1"} and all(v["state"] > 0 for v in r["levels"].values())
+    assert "x)" in p.stdout and "columns of the state values" in p.stdout
+
+
+def test_mcap_size_names_a_missing_file(tmp_path):
+    missing = tmp_path / "none.mcap"
+    p = subprocess.run([sys.executable, str(REPO / "benches" / "mcap_size.py"), str(missing)],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode != 0 and str(missing) in p.stderr
