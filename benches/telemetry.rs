@@ -28,7 +28,7 @@ use ipm::telemetry::sink::{Sink, Sinks};
 use ipm::telemetry::{
     model_signals, Publisher, PublisherConfig, Recorder, Role, TelemetrySession, ZenohOptions,
 };
-use ipm::telemetry::{Event, StateBatch};
+use ipm::telemetry::{Event, Signal, StateBatch};
 use ipm_viewer::RrdSink;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
@@ -372,13 +372,18 @@ struct BufferOnly {
     to: DropBlocks,
 }
 
+/// Drops the blocks (with `columns`, made into columns first), or sends them to `reader`.
 struct DropBlocks {
     columns: bool,
+    /// Where blocks go to be read instead (a full queue drops them).
+    reader: Option<std::sync::mpsc::SyncSender<RowBlock>>,
 }
 
 impl Destination for DropBlocks {
     fn rows(&mut self, block: RowBlock) {
-        if self.columns {
+        if let Some(tx) = &self.reader {
+            let _ = tx.try_send(block);
+        } else if self.columns {
             drop(std::hint::black_box(block.into_batch()));
         } else {
             drop(std::hint::black_box(block));
@@ -410,6 +415,28 @@ fn versus(without: f64, with: f64) -> String {
     )
 }
 
+/// The publisher's stream with its blocks read on another thread, as its sender thread reads
+/// them, without Zenoh: what the simulation thread pays for another core reading the memory it
+/// wrote. Returns the samples read (a full queue drops blocks).
+fn read_on_another_thread(steps: u64, signals: &[Signal]) -> (PerStep, PerStep, usize) {
+    let (tx, rx) = std::sync::mpsc::sync_channel::<RowBlock>(256);
+    let reader = std::thread::spawn(move || {
+        rx.into_iter()
+            .map(|block| std::hint::black_box(block.into_batch()).time.len())
+            .sum::<usize>()
+    });
+    let mut buffer = BufferOnly {
+        stream: UnitStream::new("b", "u", signals.to_vec(), 1000),
+        to: DropBlocks {
+            columns: false,
+            reader: Some(tx),
+        },
+    };
+    let (base, with) = alternate(steps, &mut Discard(Sample::EMPTY), &mut buffer, false);
+    drop(buffer);
+    (base, with, reader.join().unwrap_or(0))
+}
+
 fn slowdown(steps: u64, paced_steps: u64) {
     let signals = model_signals(ModelKind::Elippfm);
     // The simulation thread's own CPU time (what the publisher's design keeps it to) next to
@@ -431,7 +458,10 @@ fn slowdown(steps: u64, paced_steps: u64) {
     ] {
         let mut buffer = BufferOnly {
             stream: UnitStream::new("b", "u", signals.clone(), 1000),
-            to: DropBlocks { columns },
+            to: DropBlocks {
+                columns,
+                reader: None,
+            },
         };
         let (base, with) = alternate(steps, &mut Discard(Sample::EMPTY), &mut buffer, false);
         println!(
@@ -440,6 +470,12 @@ fn slowdown(steps: u64, paced_steps: u64) {
             cpu(base, with),
         );
     }
+    let (base, with, read) = read_on_another_thread(steps, &signals);
+    println!(
+        "same simulation CPU-bound, blocks made into columns on a reader thread (no network; {read} samples read): {}; {}",
+        versus(base.busy, with.busy),
+        cpu(base, with),
+    );
     let (base, with, dropped, recorded) = with_publisher(paced_steps, true, true);
     println!(
         "1 kHz simulation in real time (ELIPPFM, {paced_steps} steps of 1 ms) with the recorder writing MCAP + RRD in this process: busy {:.0} ns/step without, {:.0} ns/step with the publisher: +{:.0} ns = {:.4} % of the 1 ms step; recorded {recorded} of {paced_steps} samples, dropped {dropped}",
