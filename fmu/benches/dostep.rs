@@ -27,19 +27,20 @@ const H: f64 = 0.001;
 /// state decay into subnormal numbers, whose slow arithmetic says nothing about real runs.
 const WINDOW: u64 = 4000;
 
-fn fmu_dir() -> PathBuf {
+/// The FMUs to load, and whether the bench packaged them (into a folder it then removes).
+fn fmu_dir() -> (PathBuf, bool) {
     if let Some(dir) = std::env::var_os("IPM_FMU_DIR") {
-        return PathBuf::from(dir);
+        return (PathBuf::from(dir), false);
     }
     let dir = std::env::temp_dir().join(format!("ipm-fmu-bench-{}", std::process::id()));
     if let Err(e) = ipm_fmu::package::build_and_package(&dir) {
         panic!("building the FMUs for the bench: {e}");
     }
-    dir
+    (dir, true)
 }
 
 fn bench(c: &mut Criterion) {
-    let dir = fmu_dir();
+    let (dir, packaged) = fmu_dir();
     for kind in ModelKind::ALL {
         let name = kind.display_name();
         let mut group = c.benchmark_group(format!("doStep_1ms/{name}"));
@@ -132,6 +133,10 @@ fn bench(c: &mut Criterion) {
             })
         });
         group.finish();
+    }
+    if packaged {
+        // Seven .fmu files of a few MB each, which no later run reuses.
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
 
