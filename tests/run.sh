@@ -57,7 +57,7 @@ cargo test --workspace --release
 # Each cargo bench once (criterion's --test; the telemetry bench on 20,000 samples): they build
 # and run; their numbers are not checked (benchmarks are not timed tests).
 step "cargo bench smoke run"
-IPM_BENCH_SAMPLES=20000 cargo bench --workspace -- --test
+IPM_BENCH_SAMPLES=20000 cargo bench --workspace --bench '*' -- --test
 
 step "python benches"
 export IPM_REPO="$root"
