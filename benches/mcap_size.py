@@ -5,8 +5,10 @@ Reads FILE (an MCAP written by ``ipm``: one protobuf ``ipm.State`` message per s
 ``.../state``, scenes on ``.../scene``) and prints bytes per state sample:
   - raw doubles: the time and each unit's signals, 8 bytes each (the size target's reference);
   - per part (state messages, scene, events and the rest): their records as the chunks hold them,
-    compressed again with zstd at each --levels level, chunk by chunk as the sink does, and their
-    message indexes (16 bytes per message plus a record header, never compressed);
+    each part's records of a chunk compressed again on their own with zstd at each --levels
+    level (the sink compresses a chunk's records together, so the sum differs a little from the
+    file), their message indexes (16 bytes per message plus a record header, never
+    compressed), and what lies outside the chunks;
   - float32: the state records with every signal as a protobuf ``float`` (the time kept double),
     a lossy layout, compressed the same way;
   - columns: the same values one signal at a time (zstd 19), plain and XORed with the previous
@@ -53,24 +55,44 @@ def records(chunk_data):
         i += 9 + n
 
 
+def varint(buf, i):
+    """The varint at buf[i] and the index after it."""
+    value = shift = 0
+    while True:
+        b = buf[i]
+        value |= (b & 0x7F) << shift
+        i += 1
+        if b < 0x80:
+            return value, i
+        shift += 7
+
+
+def put_varint(out, value):
+    while value >= 0x80:
+        out.append(value & 0x7F | 0x80)
+        value >>= 7
+    out.append(value)
+
+
 def as_float32(payload):
-    """An ipm.State payload with every double field but the time written as a float."""
+    """An ipm.State payload with every double field but the time written as a float (fields
+    from 16 on have two-byte tags)."""
     out, i = bytearray(), 0
     while i < len(payload):
-        tag = payload[i]
+        tag, after = varint(payload, i)
         field, wire = tag >> 3, tag & 7
         if wire != WIRE_64:
             out += payload[i:]  # the unit name of a shared channel ends the message
             break
         if field == 1:
-            out += payload[i : i + 9]
+            out += payload[i : after + 8]
         else:
-            (v,) = struct.unpack_from("<d", payload, i + 1)
+            (v,) = struct.unpack_from("<d", payload, after)
             if abs(v) > F32_MAX:
                 v = math.copysign(math.inf, v)  # what a float32 field holds beyond its range
-            out.append(field << 3 | WIRE_32)
+            put_varint(out, field << 3 | WIRE_32)
             out += struct.pack("<f", v)
-        i += 9
+        i = after + 8
     return bytes(out)
 
 
@@ -79,6 +101,8 @@ def measure(path, levels):
     packed = {lvl: collections.Counter() for lvl in levels}
     f32 = {lvl: 0 for lvl in levels}
     uncompressed = collections.Counter()
+    f32_uncompressed = 0
+    chunk_data = 0
     compressors = {lvl: zstandard.ZstdCompressor(level=lvl) for lvl in levels}
     decompress = zstandard.ZstdDecompressor()
     with open(path, "rb") as f:
@@ -88,6 +112,7 @@ def measure(path, levels):
             elif isinstance(r, MessageIndex):
                 indexes[part_of(topic.get(r.channel_id, ""))] += 16 * len(r.records) + 15
             elif isinstance(r, Chunk):
+                chunk_data += len(r.data)
                 data = decompress.decompress(r.data, max_output_size=r.uncompressed_size) \
                     if r.compression == "zstd" else r.data
                 parts, states32 = collections.defaultdict(bytearray), bytearray()
@@ -110,13 +135,15 @@ def measure(path, levels):
                     uncompressed[part] += len(raw)
                     for lvl, c in compressors.items():
                         packed[lvl][part] += len(c.compress(bytes(raw)))
+                f32_uncompressed += len(states32)
                 for lvl, c in compressors.items():
                     f32[lvl] += len(c.compress(bytes(states32)))
-    return topic, indexes, packed, f32, uncompressed
+    return indexes, packed, f32, uncompressed, f32_uncompressed, chunk_data
 
 
 def columns(path):
-    """Per state channel and signal, its values in sample order; the raw doubles per sample."""
+    """Per unit and signal, its values in sample order (the state message's double fields, in
+    field order); the state samples, their raw doubles, and the file's message count."""
     from mcap_protobuf.decoder import DecoderFactory
 
     cols = collections.defaultdict(lambda: collections.defaultdict(list))
@@ -124,13 +151,17 @@ def columns(path):
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
-        states = {c.topic: c for c in summary.channels.values() if c.topic.endswith("/state")}
-        for _, ch, _, m in reader.iter_decoded_messages(topics=list(states)):
-            names = ["time"] + [s.replace(".", "_") for s in json.loads(ch.metadata["signals"])]
-            for n in names:
-                cols[ch.topic][n].append(getattr(m, n))
+        if summary is None:
+            sys.exit(f"{path}: no summary (a file cut short: `ipm record --recover` it first)")
+        topics = [c.topic for c in summary.channels.values() if c.topic.endswith("/state")]
+        for _, ch, _, m in reader.iter_decoded_messages(topics=topics):
+            fields = [fd for fd in m.DESCRIPTOR.fields if fd.type == fd.TYPE_DOUBLE]
+            # Units sharing a channel name theirs in a string field: one column set per unit.
+            unit = next((getattr(m, fd.name) for fd in m.DESCRIPTOR.fields if fd.type == fd.TYPE_STRING), "")
+            for fd in fields:
+                cols[(ch.topic, unit)][fd.name].append(getattr(m, fd.name))
             samples += 1
-            doubles += len(names)
+            doubles += len(fields)
     return cols, samples, doubles, summary.statistics.message_count
 
 
@@ -163,7 +194,7 @@ def main():
     cols, samples, doubles, messages = columns(args.file)
     if samples == 0:
         sys.exit(f"{args.file}: no ipm state messages (channels ending in /state)")
-    _, indexes, packed, f32, uncompressed = measure(args.file, levels)
+    indexes, packed, f32, uncompressed, f32_uncompressed, chunk_data = measure(args.file, levels)
     plain, shuffled = column_bytes(cols)
 
     def per(b):
@@ -171,6 +202,8 @@ def main():
 
     raw = per(8 * doubles)
     size = os.path.getsize(args.file)
+    # The header, metadata, summary and every record's own header: the same at any level.
+    outside = size - chunk_data - sum(indexes.values())
     result = {
         "file": args.file, "bytes": size, "samples": samples, "messages": messages,
         "raw_doubles": raw, "file_per_sample": per(size),
@@ -178,6 +211,8 @@ def main():
         "indexes": {k: per(v) for k, v in indexes.items()},
         "levels": {str(lvl): {k: per(v) for k, v in packed[lvl].items()} for lvl in levels},
         "state_float32": {str(lvl): per(v) for lvl, v in f32.items()},
+        "state_float32_uncompressed": per(f32_uncompressed),
+        "outside_chunks": per(outside),
         "columns": {"zstd19": per(plain), "xor_shuffle_zstd19": per(shuffled)},
     }
     print(f"{args.file}: {size} bytes, {samples} state samples, {messages} messages")
@@ -186,12 +221,13 @@ def main():
     for part in sorted(uncompressed):
         row = "".join(f"{per(packed[lvl][part]):10.1f}" for lvl in levels)
         print(f"  {part + f' ({per(uncompressed[part]):.1f} raw)':26s}{row}   index {per(indexes[part]):.1f}")
+    print(f"  {'outside the chunks':26s}{per(outside):10.1f}   (header, metadata, summary, record headers)")
     print(f"  {'state, signals as float32':26s}" + "".join(f"{per(f32[lvl]):10.1f}" for lvl in levels))
 
     def total(lvl):
-        return per(sum(packed[lvl].values()) + sum(indexes.values()))
+        return per(sum(packed[lvl].values()) + sum(indexes.values()) + outside)
 
-    print(f"  {'all parts with indexes':26s}" + "".join(f"{total(lvl):10.1f}" for lvl in levels)
+    print(f"  {'the whole file':26s}" + "".join(f"{total(lvl):10.1f}" for lvl in levels)
           + "   (" + ", ".join(f"{total(lvl) / raw:.2f}x" for lvl in levels) + ")")
     print(f"columns of the state values, zstd 19: {per(plain):.1f} ({per(plain) / raw:.2f}x); "
           f"XORed and byte-shuffled: {per(shuffled):.1f} ({per(shuffled) / raw:.2f}x)")

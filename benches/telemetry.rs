@@ -505,8 +505,10 @@ fn main() {
         .ok()
         .and_then(|s| s.parse::<f64>().ok())
         .map_or(2_000_000, |v| v as u64);
-    // `cargo bench` passes `--bench`; anything else (e.g. `cargo test --benches`) only smoke-runs.
-    let n = if std::env::args().any(|a| a == "--bench") {
+    // `cargo bench` passes `--bench`; anything else (`cargo test --benches`), or criterion's
+    // `--test` beside it (`cargo bench -- --test`, as tests/run.sh runs every bench), smoke-runs.
+    let args: Vec<String> = std::env::args().collect();
+    let n = if args.iter().any(|a| a == "--bench") && !args.iter().any(|a| a == "--test") {
         n
     } else {
         20_000

@@ -681,12 +681,13 @@ impl Sample {
 
 /// Receives every sample of a run (CSV writers, telemetry publishers, test probes).
 pub trait Observer {
-    /// Called once per internal step, starting at the initial state.
+    /// Called once per internal step, starting at the initial state (by the default
+    /// [`Observer::on_sample_of`]).
     fn on_sample(&mut self, sample: &Sample);
     /// Takes the current sample of `sim`, as [`Observer::on_sample`] does (the run loops call
     /// this one). An observer that keeps samples overrides it to make the sample where it
-    /// keeps them ([`Simulator::sample_into`]): copying a sample only just written cost the
-    /// simulation thread about 10 ns of a 223 ns ELIPPFM step (BENCHMARKS.md, sixth round).
+    /// keeps them ([`Simulator::sample_into`]), since copying a sample only just written makes
+    /// the simulation thread wait (measured in BENCHMARKS.md, sixth round).
     fn on_sample_of(&mut self, sim: &Simulator) {
         self.on_sample(&sim.sample());
     }

@@ -54,10 +54,10 @@ fi
 step "cargo test (release profile: shares the build the Python benches load)"
 cargo test --workspace --release
 
-# Each cargo bench once (criterion's --test; the telemetry bench on 20,000 samples): they build
-# and run; their numbers are not checked (benchmarks are not timed tests).
+# Each cargo bench once (criterion's --test; the telemetry bench then takes 20,000 samples): they
+# build and run; their numbers are not checked (benchmarks are not timed tests).
 step "cargo bench smoke run"
-IPM_BENCH_SAMPLES=20000 cargo bench --workspace --bench '*' -- --test
+cargo bench --workspace --bench '*' -- --test
 
 step "python benches"
 export IPM_REPO="$root"

@@ -3,8 +3,8 @@
 //! Zenoh publisher's sender, a file sink). The run loop, the FMU, the walking run and the
 //! co-simulation master all feed it the same way while they run.
 //!
-//! The simulation thread only appends: a run-loop [`Sample`] as it is (a copy), or a row of
-//! values to one flat buffer. Reading each signal out of the samples and turning rows into the
+//! The simulation thread only appends: a run-loop [`Sample`] made in the buffer
+//! ([`UnitStream::sample_of`]) or copied into it, or a row of values to one flat buffer. Reading each signal out of the samples and turning rows into the
 //! format's columns happen on the thread that sends or writes them ([`RowBlock::into_batch`]).
 
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
@@ -125,7 +125,12 @@ impl UnitStream {
     #[cold]
     #[inline(never)]
     fn events_before_last(&mut self, events: SampleEvents, to: &mut impl Destination) {
-        if let Some(last) = self.rows.pop_sample() {
+        let last = self.rows.pop_sample();
+        debug_assert!(
+            last.is_some(),
+            "the sample just made in place is the last one"
+        );
+        if let Some(last) = last {
             self.events_at(last.time, events, to);
             self.rows.push_sample(&last);
         }
@@ -388,7 +393,7 @@ impl RowBuffer {
     /// signals a sample does not carry get NaN.
     #[inline]
     pub fn push_sample(&mut self, s: &Sample) {
-        // The simulation thread's step: one copy into room that is already there.
+        // One copy into room that is already there.
         self.len += 1;
         if self.rows.is_empty() && self.samples.len() < self.samples.capacity() {
             self.samples.push(*s);
@@ -405,10 +410,10 @@ impl RowBuffer {
         if !self.rows.is_empty() || self.samples.len() == self.samples.capacity() {
             return None;
         }
-        self.len += 1;
         self.samples.push(Sample::EMPTY);
         let slot = self.samples.last_mut()?;
         sim.sample_into(slot);
+        self.len += 1;
         Some(slot)
     }
 
@@ -558,6 +563,39 @@ mod tests {
         );
     }
 
+    /// Once room is reserved, the sample is made in the buffer and is the simulator's; before
+    /// that, and while rows of values are buffered, nothing is added (the copy path keeps the
+    /// order then).
+    #[test]
+    fn a_sample_is_made_in_the_buffer_only_where_it_keeps_the_order() {
+        use crate::models::ModelKind;
+        use crate::params::Params;
+        use crate::run::Control;
+        use crate::strategy::StrategySet;
+
+        let p = Params::default();
+        let sim = Simulator::new(
+            ModelKind::Lipm,
+            p,
+            Control::Strategy(StrategySet::ANKLE),
+            0.01,
+            0.2,
+            0.0,
+        )
+        .expect("a simulator");
+        let mut r = RowBuffer::new("r", "u", vec![Signal::new("com.x", "m")], 4);
+        assert!(r.push_sample_of(&sim).is_none(), "no room reserved yet");
+        assert_eq!(r.len(), 0);
+        r.push_sample(&sim.sample());
+        assert_eq!(r.push_sample_of(&sim).copied(), Some(sim.sample()));
+        assert_eq!((r.len(), r.samples.len()), (2, 2));
+        let block = r.take_block().expect("a block");
+        assert_eq!(block.samples.len(), 2);
+        r.push(1.0, &[2.0]);
+        assert!(r.push_sample_of(&sim).is_none(), "after a row of values");
+        assert_eq!((r.len(), r.samples.len()), (1, 0));
+    }
+
     /// What a stream hands over, in order (batches and events as their debug text: NaN
     /// columns compare equal that way).
     #[derive(Default)]
@@ -608,6 +646,11 @@ mod tests {
             });
             a.sample(&sim.sample(), &mut copied);
             b.sample_of(&sim, &mut in_place);
+            if i == 1000 || i == 1003 {
+                // Rows of values between samples, right after a block and inside one.
+                a.push(sim.time(), &[2.0], &mut copied);
+                b.push(sim.time(), &[2.0], &mut in_place);
+            }
             sim.advance(p.dt);
         }
         a.flush(&mut copied);
