@@ -153,7 +153,7 @@ def columns(path):
         summary = reader.get_summary()
         if summary is None:
             sys.exit(f"{path}: no summary (a file cut short: `ipm record --recover` it first)")
-        topics = [c.topic for c in summary.channels.values() if c.topic.endswith("/state")]
+        topics = [c.topic for c in summary.channels.values() if part_of(c.topic) == "state"]
         for _, ch, _, m in reader.iter_decoded_messages(topics=topics):
             fields = [fd for fd in m.DESCRIPTOR.fields if fd.type == fd.TYPE_DOUBLE]
             # Units sharing a channel name theirs in a string field: one column set per unit.

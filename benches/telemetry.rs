@@ -369,24 +369,36 @@ impl Observer for Discard {
 /// does that).
 struct BufferOnly {
     stream: UnitStream,
-    to: DropBlocks,
+    to: Blocks,
 }
 
-/// Drops the blocks (with `columns`, made into columns first), or sends them to `reader`.
-struct DropBlocks {
-    columns: bool,
-    /// Where blocks go to be read instead (a full queue drops them).
-    reader: Option<std::sync::mpsc::SyncSender<RowBlock>>,
+impl BufferOnly {
+    /// An ELIPPFM-sized stream of `signals` in blocks of 1000, its blocks going `to`.
+    fn new(signals: &[Signal], to: Blocks) -> Self {
+        Self {
+            stream: UnitStream::new("b", "u", signals.to_vec(), 1000),
+            to,
+        }
+    }
 }
 
-impl Destination for DropBlocks {
+/// What the bench does with each block a stream hands over.
+enum Blocks {
+    Dropped,
+    /// Made into the format's columns on this thread, then dropped.
+    MadeIntoColumns,
+    /// Sent to a reader thread (a full queue drops them).
+    SentTo(std::sync::mpsc::SyncSender<RowBlock>),
+}
+
+impl Destination for Blocks {
     fn rows(&mut self, block: RowBlock) {
-        if let Some(tx) = &self.reader {
-            let _ = tx.try_send(block);
-        } else if self.columns {
-            drop(std::hint::black_box(block.into_batch()));
-        } else {
-            drop(std::hint::black_box(block));
+        match self {
+            Blocks::Dropped => drop(std::hint::black_box(block)),
+            Blocks::MadeIntoColumns => drop(std::hint::black_box(block.into_batch())),
+            Blocks::SentTo(tx) => {
+                let _ = tx.try_send(block);
+            }
         }
     }
     fn event(&mut self, event: Event) {
@@ -425,13 +437,7 @@ fn read_on_another_thread(steps: u64, signals: &[Signal]) -> (PerStep, PerStep, 
             .map(|block| std::hint::black_box(block.into_batch()).time.len())
             .sum::<usize>()
     });
-    let mut buffer = BufferOnly {
-        stream: UnitStream::new("b", "u", signals.to_vec(), 1000),
-        to: DropBlocks {
-            columns: false,
-            reader: Some(tx),
-        },
-    };
+    let mut buffer = BufferOnly::new(signals, Blocks::SentTo(tx));
     let (base, with) = alternate(steps, &mut Discard(Sample::EMPTY), &mut buffer, false);
     drop(buffer);
     (base, with, reader.join().unwrap_or(0))
@@ -449,20 +455,17 @@ fn slowdown(steps: u64, paced_steps: u64) {
             with.preempted * 1e3,
         )
     };
-    for (columns, what) in [
+    for (blocks, what) in [
         (
-            false,
+            Blocks::Dropped,
             "handed over in blocks, as the publisher's simulation thread does",
         ),
-        (true, "also made into columns on the same thread"),
+        (
+            Blocks::MadeIntoColumns,
+            "also made into columns on the same thread",
+        ),
     ] {
-        let mut buffer = BufferOnly {
-            stream: UnitStream::new("b", "u", signals.clone(), 1000),
-            to: DropBlocks {
-                columns,
-                reader: None,
-            },
-        };
+        let mut buffer = BufferOnly::new(&signals, blocks);
         let (base, with) = alternate(steps, &mut Discard(Sample::EMPTY), &mut buffer, false);
         println!(
             "same simulation CPU-bound, samples only buffered (no network), {what}: {}; {}",

@@ -46,8 +46,9 @@ use super::TelemetryError;
 /// Uncompressed bytes per chunk: what a crash can lose at most (with the 1 s checkpoints).
 const CHUNK_SIZE: usize = 1 << 20;
 /// zstd level of the chunks. Measured on a study recording: -3 writes 1.7x faster than level 1
-/// for 5-8 % more bytes (8 % on the main job's `edges.mcap`, `benches/mcap_size.py`); -7 another 1.1x faster for 17 % more. Compression is most of what a
-/// recording costs, so the fast levels pay.
+/// for 5-8 % more bytes (8 % on the main job's `edges.mcap`, `benches/mcap_size.py`); -7
+/// another 1.1x faster for 17 % more. Compression is most of what a recording costs, so the
+/// fast levels pay.
 const ZSTD_LEVEL: i32 = -3;
 
 fn quoted(s: &str) -> String {

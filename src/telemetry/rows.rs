@@ -4,8 +4,9 @@
 //! co-simulation master all feed it the same way while they run.
 //!
 //! The simulation thread only appends: a run-loop [`Sample`] made in the buffer
-//! ([`UnitStream::sample_of`]) or copied into it, or a row of values to one flat buffer. Reading each signal out of the samples and turning rows into the
-//! format's columns happen on the thread that sends or writes them ([`RowBlock::into_batch`]).
+//! ([`UnitStream::sample_of`]) or copied into it, or a row of values to one flat buffer.
+//! Reading each signal out of the samples and turning rows into the format's columns happen on
+//! the thread that sends or writes them ([`RowBlock::into_batch`]).
 
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
